@@ -1,0 +1,3 @@
+# Everything on the table, in the base frame.
+std_msgs/Header header
+SceneObject[] objects

@@ -1,0 +1,16 @@
+//! The message types of the arm_planner graph.
+//!
+//! Generated at build time from `msg/*.msg` and from the standard packages' own .msg
+//! files (installed by `scripts/setup.sh`), so nothing here is a hand-kept copy.
+//! Modules follow ROS package names: `arm_planner_msgs::arm_planner_msgs::Subgoal`,
+//! `arm_planner_msgs::sensor_msgs::JointState`, ...
+
+#![allow(
+    clippy::all,
+    clippy::pedantic,
+    non_snake_case,
+    non_camel_case_types,
+    unused
+)]
+
+include!(concat!(env!("OUT_DIR"), "/messages.rs"));
