@@ -311,6 +311,21 @@ fn rclpy_parameter_client_lists_gets_sets_and_is_refused_bad_changes() {
         serde_json::json!([1.0, 1000.0])
     );
     assert_eq!(r["describe"]["robot_model"]["read_only"], true);
+    // The node's log reaches /rosout, under its name, with ROS levels (INFO 20, WARN 30).
+    let rosout = r["rosout"].as_array().unwrap();
+    let find = |needle: &str| {
+        rosout
+            .iter()
+            .find(|m| m["msg"].as_str().unwrap().contains(needle))
+    };
+    let set_line =
+        find("parameter label set").unwrap_or_else(|| panic!("no rosout line: {rosout:?}"));
+    assert_eq!(set_line["name"], "probe");
+    assert_eq!(set_line["level"], 20);
+    assert_eq!(
+        find("refused parameter change").expect("refusals are logged")["level"],
+        30
+    );
     // DOUBLE, STRING, STRING_ARRAY, NOT_SET
     assert_eq!(r["types"], serde_json::json!([3, 4, 9, 0]));
     std::fs::remove_dir_all(dir).ok();

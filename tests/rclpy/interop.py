@@ -168,6 +168,10 @@ def cmd_graph(node, a):
 def cmd_params(node, a):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
+    from rcl_interfaces.msg import Log
+    logs = []
+    node.create_subscription(Log, "/rosout", lambda m: logs.append(m),
+                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     client = AsyncParameterClient(node, a.node)
     if not client.wait_for_services(timeout_sec=a.timeout):
         out({"error": "parameter services not available"})
@@ -202,6 +206,8 @@ def cmd_params(node, a):
                        for d in descs}
     types = call(client.get_parameter_types(["joint_state_rate", "label", "joint_names", "nope"])).types
     res["types"] = list(types)
+    spin_until(node, lambda: any("parameter label set" in m.msg for m in logs), 5.0)
+    res["rosout"] = [{"name": m.name, "level": m.level, "msg": m.msg} for m in logs]
     out(res)
     return 0
 

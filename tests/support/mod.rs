@@ -150,9 +150,19 @@ pub fn run_rclpy(script: &str, args: &[&str], domain: u16, timeout: Duration) ->
     p.wait_json(timeout, |_| true)
 }
 
-pub fn bin(name: &str) -> &'static Path {
-    match name {
-        "interop_node" => Path::new(env!("CARGO_BIN_EXE_interop_node")),
-        other => panic!("unknown binary {other}"),
+/// A binary of the workspace. The root package's own come from cargo; the node crates'
+/// from the same target folder, which `cargo build --workspace` (scripts/test.sh) fills.
+pub fn bin(name: &str) -> PathBuf {
+    if name == "interop_node" {
+        return PathBuf::from(env!("CARGO_BIN_EXE_interop_node"));
     }
+    let exe = std::env::current_exe().unwrap();
+    // target/<profile>/deps/<test> -> target/<profile>/<name>
+    let path = exe.parent().and_then(Path::parent).unwrap().join(name);
+    assert!(
+        path.exists(),
+        "{} not built: run `cargo build --workspace` first (scripts/test.sh does)",
+        path.display()
+    );
+    path
 }

@@ -1,0 +1,20 @@
+//! task_planner: turns a natural-language pick-and-place instruction into the sub-goals that
+//! rl_planner executes (DESIGN.md §3). This library is the node's logic, free of DDS:
+//!
+//! - [`scene_view`]: the planner's view of the scene (blocks, bins, obstacles, the table);
+//! - [`plan`]: sub-goals and plans, and the paper's LLM JSON format (strict parsing);
+//! - [`safety`]: validation of any plan against the scene and the safety limits;
+//! - [`offline`]: the deterministic English/Chinese planner used without an LLM;
+//! - [`prompt`]: the LLM prompt (system, scene, few-shot) rendered from `assets/prompts`.
+
+pub mod offline;
+pub mod plan;
+pub mod prompt;
+pub mod safety;
+pub mod scene_view;
+
+pub use offline::{Assignment, Destination, InstructionError, OfflinePlanner};
+pub use plan::{parse_llm_plan, ActionType, Plan, PlanParseError, Subgoal};
+pub use prompt::{ChatMessage, FewShotExample, PromptError, PromptTemplates, Role};
+pub use safety::{validate, PlanViolation, SafetyLimits};
+pub use scene_view::{ObjectKind, SceneError, SceneObjectView, SceneView};
