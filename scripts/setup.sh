@@ -65,7 +65,8 @@ if ! stamp_ok ros-wheels "$ros_hash"; then
   # The wheels' cmake exports point at the build host's interpreter; point them at ours.
   py_inc=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
   site=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
-  grep -rl --include='*.cmake' '/opt/python/cp311-cp311' "$venv/share" 2>/dev/null |
+  # (grep finds nothing once rewritten: not an error on a re-run.)
+  { grep -rl --include='*.cmake' '/opt/python/cp311-cp311' "$venv/share" 2>/dev/null || true; } |
     while read -r f; do
       sed -i -e "s#/opt/python/cp311-cp311/include/python3.11#$py_inc#g" \
         -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages#$site#g" "$f"

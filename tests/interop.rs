@@ -61,6 +61,20 @@ fn instruction_published_like_ros2_topic_pub_reaches_the_rust_node() {
     assert_eq!(got["msg"]["data"], zh);
 }
 
+/// The node numbers its JointState messages in header.frame_id ("seq_<n>").
+fn sequence_numbers(r: &Value) -> Vec<u64> {
+    let ids = r["frame_ids"].as_array().unwrap();
+    ids.iter()
+        .map(|f| {
+            f.as_str()
+                .unwrap()
+                .trim_start_matches("seq_")
+                .parse()
+                .unwrap()
+        })
+        .collect()
+}
+
 fn check_joint_states(r: &Value, min_count: u64) {
     no_error(r);
     assert!(r["count"].as_u64().unwrap() >= min_count, "{r}");
@@ -89,18 +103,7 @@ fn check_joint_states(r: &Value, min_count: u64) {
     let rate = r["stamp_rate_hz"].as_f64().unwrap();
     assert!((90.0..=110.0).contains(&rate), "stamp rate {rate} Hz");
     // No gaps in the sequence for a reliable reader.
-    let seqs: Vec<u64> = r["frame_ids"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| {
-            f.as_str()
-                .unwrap()
-                .trim_start_matches("seq_")
-                .parse()
-                .unwrap()
-        })
-        .collect();
+    let seqs = sequence_numbers(r);
     assert!(
         seqs.windows(2).all(|w| w[1] > w[0]),
         "out of order: {seqs:?}"
@@ -113,18 +116,7 @@ fn joint_states_at_100_hz_reach_rclpy_with_default_and_sensor_data_qos() {
     let (_node, _) = start_node(d, &[]);
     let r = run_rclpy(SCRIPT, &["echo-joint-states", "--count", "200"], d, T);
     check_joint_states(&r, 200);
-    let seqs: Vec<u64> = r["frame_ids"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| {
-            f.as_str()
-                .unwrap()
-                .trim_start_matches("seq_")
-                .parse()
-                .unwrap()
-        })
-        .collect();
+    let seqs = sequence_numbers(&r);
     assert!(
         seqs.windows(2).all(|w| w[1] == w[0] + 1),
         "reliable reader lost messages: {seqs:?}"

@@ -52,7 +52,7 @@ fn specs(model: &RobotModel) -> Vec<ParamSpec> {
         ParamSpec::new(
             "scene_rate",
             1.0,
-            "Rate of /scene besides on grasp and release (Hz)",
+            "Rate of /scene when nothing moves (Hz); it is also sent on grasp and release, and at joint_state_rate while a block is carried",
         )
         .read_only()
         .range(0.1, 100.0),
@@ -169,7 +169,7 @@ fn main() -> Result<()> {
     let shutdown = node.shutdown();
     let changes = node.parameter_changes();
     let wall_start = Instant::now();
-    let (mut next_state, mut next_scene) = (0.0, 0.0);
+    let (mut next_state, mut next_scene, mut next_carry) = (0.0, 0.0, 0.0);
     let mut all_names: Vec<String> = joint_names.to_vec();
     all_names.extend(finger_names.iter().cloned());
     tracing::info!(
@@ -229,10 +229,13 @@ fn main() -> Result<()> {
                 clock: stamp.clone(),
             });
         }
-        if scene_changed || t + 1e-9 >= next_scene {
-            if !scene_changed {
+        // A carried block moves with the arm: follow it at the joint-state rate.
+        let carrying = exec.gripper_state().holding().is_some();
+        if scene_changed || t + 1e-9 >= next_scene || (carrying && t + 1e-9 >= next_carry) {
+            if t + 1e-9 >= next_scene {
                 next_scene += scene_period;
             }
+            next_carry = t + state_period;
             let msg = scene_message(&exec, &frame_id, stamp);
             if let Err(e) = scene_pub.publish(msg) {
                 tracing::warn!("/scene: {e:?}");

@@ -5,14 +5,20 @@
 //! - [`plan`]: sub-goals and plans, and the paper's LLM JSON format (strict parsing);
 //! - [`safety`]: validation of any plan against the scene and the safety limits;
 //! - [`offline`]: the deterministic English/Chinese planner used without an LLM;
-//! - [`prompt`]: the LLM prompt (system, scene, few-shot) rendered from `assets/prompts`.
+//! - [`prompt`]: the LLM prompt (system, scene, few-shot) rendered from `assets/prompts`;
+//! - [`llm_client`]: a blocking OpenAI-compatible chat-completions client (DeepSeek by default);
+//! - [`llm_planner`]: prompt, ask, parse, validate, and a bounded repair loop.
 
+pub mod llm_client;
+pub mod llm_planner;
 pub mod offline;
 pub mod plan;
 pub mod prompt;
 pub mod safety;
 pub mod scene_view;
 
+pub use llm_client::{ChatReply, LlmClient, LlmConfig, LlmError, Usage, API_KEY_ENV};
+pub use llm_planner::{LlmPlanError, LlmPlanner, PlanOutcome, DEFAULT_MAX_REPAIRS};
 pub use offline::{Assignment, Destination, InstructionError, OfflinePlanner};
 pub use plan::{parse_llm_plan, ActionType, Plan, PlanParseError, Subgoal};
 pub use prompt::{ChatMessage, FewShotExample, PromptError, PromptTemplates, Role};

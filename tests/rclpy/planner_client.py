@@ -1,0 +1,72 @@
+#!/usr/bin/env python3
+"""rclpy side of the task_planner tests: publishes an instruction exactly as
+`ros2 topic pub --once /instruction std_msgs/String "{data: ...}"` would, then reports
+the /subgoals and /task_status that followed, as one JSON object on stdout.
+"""
+import argparse
+import json
+import sys
+import time
+
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--timeout", type=float, default=20.0)
+    p.add_argument("--settle", type=float, default=1.5, help="seconds to keep listening after the last event")
+    p.add_argument("instructions", nargs="+")
+    a = p.parse_args()
+    rclpy.init()
+    node = Node("planner_client")
+    from std_msgs.msg import String
+    from arm_planner_msgs.msg import SubgoalArray, TaskStatus
+    subgoals, statuses = [], []
+    node.create_subscription(SubgoalArray, "/subgoals", subgoals.append, 10)
+    node.create_subscription(TaskStatus, "/task_status", statuses.append,
+                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.VOLATILE))
+    pub = node.create_publisher(String, "/instruction", 10)
+    try:
+        end = time.monotonic() + a.timeout
+        while pub.get_subscription_count() == 0 or node.count_publishers("/subgoals") == 0:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if time.monotonic() > end:
+                print(json.dumps({"error": "task_planner not found"}), flush=True)
+                return 2
+        rclpy.spin_once(node, timeout_sec=0.3)
+        for text in a.instructions:
+            pub.publish(String(data=text))
+        # Every instruction ends in a terminal state (FAILED) or in a hand-over (a SubgoalArray).
+        def settled():
+            failed = sum(1 for s in statuses if s.state == TaskStatus.FAILED)
+            return failed + len(subgoals) >= len(a.instructions)
+        while time.monotonic() < end and not settled():
+            rclpy.spin_once(node, timeout_sec=0.05)
+        quiet = time.monotonic() + a.settle
+        while time.monotonic() < quiet:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        print(json.dumps({
+            "subgoals": [{
+                "task_id": m.task_id, "instruction": m.instruction, "planner": m.planner,
+                "frame_id": m.header.frame_id,
+                "steps": [{"action_type": s.action_type, "target": s.target_description,
+                           "position": [s.position.x, s.position.y, s.position.z],
+                           "tolerance": s.tolerance, "speed_scale": s.speed_scale} for s in m.subgoals],
+            } for m in subgoals],
+            "statuses": [{"task_id": s.task_id, "state": s.state, "total": s.total_subgoals,
+                          "message": s.message} for s in statuses],
+        }), flush=True)
+        return 0
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
