@@ -7,7 +7,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use serde_json::Value;
-use support::{bin, domain, ros_env, run_rclpy, Proc};
+use support::{bin, domain, ros_env, run_rclpy, strings, Proc};
 
 const SCRIPT: &str = "tests/rclpy/interop.py";
 const T: Duration = Duration::from_secs(40);
@@ -78,12 +78,7 @@ fn sequence_numbers(r: &Value) -> Vec<u64> {
 fn check_joint_states(r: &Value, min_count: u64) {
     no_error(r);
     assert!(r["count"].as_u64().unwrap() >= min_count, "{r}");
-    let names: Vec<&str> = r["names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap())
-        .collect();
+    let names: Vec<&str> = strings(&r["names"]);
     assert_eq!(
         names,
         ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6"]
@@ -249,12 +244,7 @@ fn rclpy_parameter_client_lists_gets_sets_and_is_refused_bad_changes() {
     );
     let r = run_rclpy(SCRIPT, &["params", "--node", "/probe"], d, T);
     no_error(&r);
-    let list: Vec<&str> = r["list"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_str().unwrap())
-        .collect();
+    let list: Vec<&str> = strings(&r["list"]);
     assert_eq!(
         list,
         [

@@ -6,7 +6,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use serde_json::Value;
-use support::{bin, domain, ros_env, run_rclpy, Proc};
+use support::{bin, domain, ros_env, run_rclpy, strings, Proc};
 
 const SCRIPT: &str = "tests/rclpy/sim_client.py";
 const T: Duration = Duration::from_secs(60);
@@ -41,12 +41,7 @@ fn rclpy_joint_velocity_moves_the_arm_and_the_watchdog_stops_it() {
         T,
     );
     assert!(r.get("error").is_none(), "{r}");
-    let names: Vec<&str> = r["names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap())
-        .collect();
+    let names: Vec<&str> = strings(&r["names"]);
     assert_eq!(
         &names[..6],
         ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6"]

@@ -150,6 +150,15 @@ pub fn run_rclpy(script: &str, args: &[&str], domain: u16, timeout: Duration) ->
     p.wait_json(timeout, |_| true)
 }
 
+/// A JSON array of strings, as the rclpy scripts report names.
+pub fn strings(v: &serde_json::Value) -> Vec<&str> {
+    let items = v.as_array().unwrap_or_else(|| panic!("not an array: {v}"));
+    items
+        .iter()
+        .map(|s| s.as_str().unwrap_or_else(|| panic!("not a string: {s}")))
+        .collect()
+}
+
 /// A binary of the workspace. The root package's own come from cargo; the node crates'
 /// from the same target folder, which `cargo build --workspace` (scripts/test.sh) fills.
 pub fn bin(name: &str) -> PathBuf {

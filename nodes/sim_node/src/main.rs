@@ -229,13 +229,17 @@ fn main() -> Result<()> {
                 clock: stamp.clone(),
             });
         }
-        // A carried block moves with the arm: follow it at the joint-state rate.
-        let carrying = exec.gripper_state().holding().is_some();
-        if scene_changed || t + 1e-9 >= next_scene || (carrying && t + 1e-9 >= next_carry) {
+        // A carried block moves with the arm: follow it at the joint-state rate (checked at
+        // that rate, not every physics step: gripper_state() clones the held block's id).
+        let mut carrying = false;
+        if t + 1e-9 >= next_carry {
+            next_carry = t + state_period;
+            carrying = exec.gripper_state().holding().is_some();
+        }
+        if scene_changed || t + 1e-9 >= next_scene || carrying {
             if t + 1e-9 >= next_scene {
                 next_scene += scene_period;
             }
-            next_carry = t + state_period;
             let msg = scene_message(&exec, &frame_id, stamp);
             if let Err(e) = scene_pub.publish(msg) {
                 tracing::warn!("/scene: {e:?}");
