@@ -255,6 +255,11 @@ impl RosNode {
             })
     }
 
+    /// Subscriptions matched to `publisher` (readers discovered on its topic).
+    pub fn matched_subscriptions<T: Serialize>(&self, publisher: &Publisher<T>) -> usize {
+        publisher.get_subscription_count(&self.node)
+    }
+
     /// Now, as a message stamp (follows /clock when use_sim_time is set).
     pub fn now(&self) -> arm_planner_msgs::builtin_interfaces::Time {
         stamp_from_nanos(self.node.time_now().to_nanos())

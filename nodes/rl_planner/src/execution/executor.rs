@@ -1,0 +1,413 @@
+//! The sub-goal executor as a state machine driven by joint feedback and a clock.
+
+use nalgebra::Point3;
+use serde::Deserialize;
+use sim_node::{ArmKinematics, JointVector, RobotModel, ARM_DOF, HOME};
+
+use super::plan::{ExecutionPlan, PlannedStep};
+use super::precision::{scale_to_limits, PrecisionServo};
+use crate::environment::observation;
+use crate::policy::ActorCritic;
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExecutionConfig {
+    /// Inside this distance of a move_cart target the precision servo takes over from
+    /// the policy (m); 0 leaves the whole move to the policy.
+    pub precision_radius: f64,
+    pub precision: PrecisionServo,
+    /// A move_cart ends when the TCP is within tolerance and no joint moves faster than this (rad/s).
+    pub settle_speed: f64,
+    /// Longest a move_cart or move_home may take (s).
+    pub move_timeout: f64,
+    /// Joint feedback older than this stops the motion and fails the task (s).
+    pub feedback_timeout: f64,
+    /// Longest a gripper step may take (s).
+    pub gripper_timeout: f64,
+    /// A gripper step ends when the fingers moved less than this for `gripper_settle` s (m).
+    pub finger_still: f64,
+    pub gripper_settle: f64,
+    /// A closed gripper whose fingers are nearer than this to closed holds nothing (m).
+    pub empty_grasp_gap: f64,
+    /// move_home: joint-space gain (1/s) and the end tolerance (rad).
+    pub home_gain: f64,
+    pub home_tolerance: f64,
+}
+
+impl Default for ExecutionConfig {
+    fn default() -> Self {
+        ExecutionConfig {
+            precision_radius: 0.05,
+            precision: PrecisionServo::default(),
+            settle_speed: 0.05,
+            move_timeout: 10.0,
+            feedback_timeout: 0.2,
+            gripper_timeout: 3.0,
+            finger_still: 2e-4,
+            gripper_settle: 0.15,
+            empty_grasp_gap: 0.003,
+            home_gain: 2.0,
+            home_tolerance: 0.01,
+        }
+    }
+}
+
+/// One /joint_states sample, arm joints in model order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointFeedback {
+    pub q: JointVector,
+    pub qdot: JointVector,
+    /// Finger positions (m), empty when the executor reports none.
+    pub fingers: Vec<f64>,
+    /// When it arrived (s, the executor's clock).
+    pub time: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum TaskOutcome {
+    Succeeded,
+    Failed(String),
+    Cancelled(String),
+}
+
+/// What the node turns into /task_status.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StatusEvent {
+    Executing {
+        task_id: String,
+        index: usize,
+        total: usize,
+        message: String,
+        path_length: f64,
+        elapsed: f64,
+    },
+    Finished {
+        task_id: String,
+        outcome: TaskOutcome,
+        index: usize,
+        total: usize,
+        path_length: f64,
+        elapsed: f64,
+    },
+}
+
+/// What one tick asks the node to publish.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ExecutorTick {
+    /// Joint velocities to command (zeros to hold still); none: publish nothing.
+    pub velocity: Option<JointVector>,
+    pub gripper: Option<bool>,
+    pub events: Vec<StatusEvent>,
+}
+
+#[derive(Clone, Debug)]
+enum StepState {
+    Starting,
+    Moving {
+        since: f64,
+    },
+    Gripping {
+        since: f64,
+        last_fingers: Vec<f64>,
+        still_since: f64,
+    },
+}
+
+struct ActiveTask {
+    plan: ExecutionPlan,
+    index: usize,
+    state: StepState,
+    started: f64,
+    path_length: f64,
+    last_tcp: Option<Point3<f64>>,
+}
+
+pub struct SubgoalExecutor {
+    pub config: ExecutionConfig,
+    policy: ActorCritic,
+    kinematics: ArmKinematics,
+    velocity_limits: JointVector,
+    feedback: Option<JointFeedback>,
+    task: Option<ActiveTask>,
+}
+
+fn max_abs(v: &JointVector) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+impl SubgoalExecutor {
+    pub fn new(config: ExecutionConfig, policy: ActorCritic, model: &RobotModel) -> Self {
+        SubgoalExecutor {
+            config,
+            policy,
+            kinematics: ArmKinematics::new(model),
+            velocity_limits: model.arm_limits().map(|l| l.velocity),
+            feedback: None,
+            task: None,
+        }
+    }
+
+    pub fn is_busy(&self) -> bool {
+        self.task.is_some()
+    }
+
+    pub fn task_id(&self) -> Option<&str> {
+        self.task.as_ref().map(|t| t.plan.task_id.as_str())
+    }
+
+    pub fn on_feedback(&mut self, feedback: JointFeedback) {
+        if let Some(t) = &mut self.task {
+            let tcp = self.kinematics.tcp_position(&feedback.q);
+            if let Some(last) = t.last_tcp {
+                t.path_length += (tcp - last).norm();
+            }
+            t.last_tcp = Some(tcp);
+        }
+        self.feedback = Some(feedback);
+    }
+
+    fn finish(&mut self, outcome: TaskOutcome, now: f64) -> StatusEvent {
+        let t = self.task.take().expect("finish with a task");
+        StatusEvent::Finished {
+            task_id: t.plan.task_id,
+            outcome,
+            index: t.index,
+            total: t.plan.steps.len(),
+            path_length: t.path_length,
+            elapsed: now - t.started,
+        }
+    }
+
+    /// Starts `plan`, cancelling a running one (the arm is told to hold still first).
+    pub fn submit(&mut self, plan: ExecutionPlan, now: f64) -> ExecutorTick {
+        let mut tick = ExecutorTick::default();
+        if self.task.is_some() {
+            let reason = format!("pre-empted by task {}", plan.task_id);
+            tick.events
+                .push(self.finish(TaskOutcome::Cancelled(reason), now));
+            tick.velocity = Some([0.0; ARM_DOF]);
+        }
+        self.task = Some(ActiveTask {
+            plan,
+            index: 0,
+            state: StepState::Starting,
+            started: now,
+            path_length: 0.0,
+            last_tcp: None,
+        });
+        tick
+    }
+
+    /// Stops whatever runs (node shutdown, an operator's cancel).
+    pub fn cancel(&mut self, reason: &str, now: f64) -> ExecutorTick {
+        let mut tick = ExecutorTick::default();
+        if self.task.is_some() {
+            tick.events
+                .push(self.finish(TaskOutcome::Cancelled(reason.into()), now));
+            tick.velocity = Some([0.0; ARM_DOF]);
+        }
+        tick
+    }
+
+    fn executing(&self, message: String, now: f64) -> StatusEvent {
+        let t = self.task.as_ref().expect("a task");
+        StatusEvent::Executing {
+            task_id: t.plan.task_id.clone(),
+            index: t.index,
+            total: t.plan.steps.len(),
+            message,
+            path_length: t.path_length,
+            elapsed: now - t.started,
+        }
+    }
+
+    fn fail(&mut self, reason: String, now: f64) -> ExecutorTick {
+        ExecutorTick {
+            velocity: Some([0.0; ARM_DOF]),
+            gripper: None,
+            events: vec![self.finish(TaskOutcome::Failed(reason), now)],
+        }
+    }
+
+    /// One control step at time `now` (s).
+    pub fn tick(&mut self, now: f64) -> ExecutorTick {
+        let Some(task) = &self.task else {
+            return ExecutorTick::default();
+        };
+        let fb = match &self.feedback {
+            Some(f) if now - f.time <= self.config.feedback_timeout => f.clone(),
+            Some(f) => {
+                let age = now - f.time;
+                return self.fail(
+                    format!(
+                        "joint states stale for {age:.2} s (limit {:.2} s): motion stopped",
+                        self.config.feedback_timeout
+                    ),
+                    now,
+                );
+            }
+            None if now - task.started > self.config.feedback_timeout => {
+                return self.fail("no joint states received: motion not started".into(), now);
+            }
+            None => {
+                return ExecutorTick {
+                    velocity: None,
+                    ..Default::default()
+                }
+            }
+        };
+        let step = task.plan.steps[task.index].clone();
+        let mut tick = ExecutorTick::default();
+        let state = task.state.clone();
+        match (&step, state) {
+            (_, StepState::Starting) => {
+                let msg = format!(
+                    "sub-goal {}/{}: {}",
+                    task.index + 1,
+                    task.plan.steps.len(),
+                    step.describe()
+                );
+                tick.events.push(self.executing(msg, now));
+                let t = self.task.as_mut().expect("task");
+                match &step {
+                    PlannedStep::Gripper { close } => {
+                        tick.gripper = Some(*close);
+                        tick.velocity = Some([0.0; ARM_DOF]);
+                        t.state = StepState::Gripping {
+                            since: now,
+                            last_fingers: fb.fingers.clone(),
+                            still_since: now,
+                        };
+                    }
+                    _ => {
+                        t.state = StepState::Moving { since: now };
+                        let mut rest = self.tick(now);
+                        tick.events.append(&mut rest.events);
+                        tick.velocity = rest.velocity;
+                        tick.gripper = rest.gripper;
+                    }
+                }
+            }
+            (
+                PlannedStep::MoveCart {
+                    target,
+                    tolerance,
+                    speed_scale,
+                    ..
+                },
+                StepState::Moving { since },
+            ) => {
+                let tcp = self.kinematics.tcp_position(&fb.q);
+                let d = (tcp - target).norm();
+                if d < *tolerance && max_abs(&fb.qdot) < self.config.settle_speed {
+                    return self.advance(now);
+                }
+                if now - since > self.config.move_timeout {
+                    return self.fail(format!("sub-goal {}: did not reach the target within {:.1} s (distance {:.3} m)", task.index + 1, self.config.move_timeout, d), now);
+                }
+                let v = if d < self.config.precision_radius {
+                    self.config
+                        .precision
+                        .command(&self.kinematics, &fb.q, target)
+                } else {
+                    let obs = observation(&fb.q, &fb.qdot, &tcp, target);
+                    match self.policy.act(&obs) {
+                        Ok(a) => std::array::from_fn(|i| a[i] as f64 * self.velocity_limits[i]),
+                        Err(e) => return self.fail(format!("policy: {e}"), now),
+                    }
+                };
+                tick.velocity = Some(scale_to_limits(&v, &self.velocity_limits, *speed_scale));
+            }
+            (PlannedStep::MoveHome { speed_scale }, StepState::Moving { since }) => {
+                let err: JointVector = std::array::from_fn(|i| HOME[i] - fb.q[i]);
+                if max_abs(&err) < self.config.home_tolerance
+                    && max_abs(&fb.qdot) < self.config.settle_speed
+                {
+                    return self.advance(now);
+                }
+                if now - since > self.config.move_timeout {
+                    return self.fail(
+                        format!(
+                            "sub-goal {}: home not reached within {:.1} s",
+                            task.index + 1,
+                            self.config.move_timeout
+                        ),
+                        now,
+                    );
+                }
+                let v = err.map(|e| e * self.config.home_gain);
+                tick.velocity = Some(scale_to_limits(&v, &self.velocity_limits, *speed_scale));
+            }
+            (
+                PlannedStep::Gripper { close },
+                StepState::Gripping {
+                    since,
+                    last_fingers,
+                    still_since,
+                },
+            ) => {
+                tick.velocity = Some([0.0; ARM_DOF]);
+                let moved = fb.fingers.len() != last_fingers.len()
+                    || fb
+                        .fingers
+                        .iter()
+                        .zip(&last_fingers)
+                        .any(|(a, b)| (a - b).abs() > self.config.finger_still);
+                let still_since = if moved { now } else { still_since };
+                if now - still_since >= self.config.gripper_settle
+                    && now - since >= self.config.gripper_settle
+                {
+                    if *close
+                        && !fb.fingers.is_empty()
+                        && fb.fingers.iter().all(|&f| f < self.config.empty_grasp_gap)
+                    {
+                        return self.fail(
+                            format!("sub-goal {}: the gripper closed on nothing", task.index + 1),
+                            now,
+                        );
+                    }
+                    return self.advance(now);
+                }
+                if now - since > self.config.gripper_timeout {
+                    return self.fail(
+                        format!(
+                            "sub-goal {}: the gripper did not settle within {:.1} s",
+                            task.index + 1,
+                            self.config.gripper_timeout
+                        ),
+                        now,
+                    );
+                }
+                let t = self.task.as_mut().expect("task");
+                t.state = StepState::Gripping {
+                    since,
+                    last_fingers: fb.fingers.clone(),
+                    still_since,
+                };
+            }
+            (PlannedStep::Gripper { .. }, StepState::Moving { .. })
+            | (_, StepState::Gripping { .. }) => {
+                unreachable!("a step's state matches its kind")
+            }
+        }
+        tick
+    }
+
+    fn advance(&mut self, now: f64) -> ExecutorTick {
+        let t = self.task.as_mut().expect("task");
+        t.index += 1;
+        t.state = StepState::Starting;
+        if t.index == t.plan.steps.len() {
+            return ExecutorTick {
+                velocity: Some([0.0; ARM_DOF]),
+                gripper: None,
+                events: vec![self.finish(TaskOutcome::Succeeded, now)],
+            };
+        }
+        let mut tick = self.tick(now);
+        if tick.velocity.is_none() {
+            tick.velocity = Some([0.0; ARM_DOF]);
+        }
+        tick
+    }
+}

@@ -1,0 +1,14 @@
+//! Executing a validated plan: each sub-goal in order at the control rate, the reach
+//! policy for the motion, the precision servo for the last centimetres, gripper steps
+//! confirmed from the finger joints, and the task status along the way. Time comes in as
+//! seconds, so the same code runs in the node, in tests and in benchmarks.
+
+pub mod executor;
+pub mod plan;
+pub mod precision;
+
+pub use executor::{
+    ExecutionConfig, ExecutorTick, JointFeedback, StatusEvent, SubgoalExecutor, TaskOutcome,
+};
+pub use plan::{ExecutionPlan, PlanChecker, PlanError, PlannedStep};
+pub use precision::PrecisionServo;

@@ -1,0 +1,73 @@
+//! What the network sees of the paper's 18-value state. The state itself always; the
+//! target relative to the TCP (a subtraction the first layer would otherwise have to
+//! learn); and, for the kinematic features, the direction Jᵀ·e in joint space that
+//! reduces the position error e fastest — a model-based feature computed from the same
+//! 18 values with the arm's Jacobian.
+
+use serde::{Deserialize, Serialize};
+use sim_node::{ArmKinematics, RobotModel, ARM_DOF};
+
+use crate::environment::OBSERVATION_SIZE;
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputFeatures {
+    /// The 18 state values only (the paper's input).
+    State,
+    /// The state and target − TCP.
+    #[default]
+    RelativeTarget,
+    /// The state, target − TCP, and Jᵀ·(target − TCP).
+    Kinematic,
+}
+
+impl InputFeatures {
+    pub fn size(self) -> usize {
+        match self {
+            InputFeatures::State => OBSERVATION_SIZE,
+            InputFeatures::RelativeTarget => OBSERVATION_SIZE + 3,
+            InputFeatures::Kinematic => OBSERVATION_SIZE + 3 + ARM_DOF,
+        }
+    }
+}
+
+/// Computes the network input from observations.
+#[derive(Clone, Debug)]
+pub struct FeatureMap {
+    pub kind: InputFeatures,
+    kinematics: ArmKinematics,
+}
+
+impl FeatureMap {
+    pub fn new(kind: InputFeatures, model: &RobotModel) -> Self {
+        FeatureMap {
+            kind,
+            kinematics: ArmKinematics::new(model),
+        }
+    }
+
+    pub fn size(&self) -> usize {
+        self.kind.size()
+    }
+
+    /// Rows of 18 observations in, rows of [`Self::size`] features out.
+    pub fn compute(&self, obs: &[f32]) -> Vec<f32> {
+        let mut out = Vec::with_capacity(obs.len() / OBSERVATION_SIZE * self.size());
+        for row in obs.chunks_exact(OBSERVATION_SIZE) {
+            out.extend_from_slice(row);
+            if self.kind == InputFeatures::State {
+                continue;
+            }
+            let e: [f64; 3] = std::array::from_fn(|k| (row[15 + k] - row[12 + k]) as f64);
+            out.extend(e.iter().map(|&v| v as f32));
+            if self.kind == InputFeatures::Kinematic {
+                let q: [f64; ARM_DOF] = std::array::from_fn(|i| row[i] as f64);
+                let j = self.kinematics.tcp_jacobian(&q);
+                for i in 0..ARM_DOF {
+                    out.push((0..3).map(|k| j[(k, i)] * e[k]).sum::<f64>() as f32);
+                }
+            }
+        }
+        out
+    }
+}

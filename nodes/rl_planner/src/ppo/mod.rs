@@ -1,0 +1,13 @@
+//! Proximal Policy Optimisation (Schulman et al. 2017) on tch: the clipped surrogate,
+//! GAE(λ) advantages, a value loss, an entropy bonus, Adam with gradient-norm clipping,
+//! running observation and return normalisation, and a learning-rate schedule.
+
+pub mod config;
+pub mod normaliser;
+pub mod rollout;
+pub mod trainer;
+
+pub use config::{LearningRateSchedule, PpoConfig};
+pub use normaliser::RunningMeanStd;
+pub use rollout::RolloutBuffer;
+pub use trainer::{PpoTrainer, UpdateStats};

@@ -1,0 +1,13 @@
+# rl_planner: executes SubgoalArrays from /subgoals on the arm.
+rl_planner:
+  ros__parameters:
+    control_rate: 60.0
+    # Inside this distance of a move_cart target the precision servo finishes the move.
+    precision_radius: 0.05
+    move_timeout: 10.0
+    feedback_timeout: 0.2
+    gripper_timeout: 3.0
+    default_tolerance: 0.01
+    max_subgoals: 64
+    workspace_min: [0.15, -0.5, 0.02]
+    workspace_max: [0.75, 0.5, 0.6]

@@ -1,0 +1,151 @@
+//! `instruct`: sends one instruction on /instruction, as `ros2 topic pub` would, and
+//! follows /task_status for it to the end. Exit code 0 on SUCCEEDED, 1 on FAILED or
+//! CANCELLED, 2 on a timeout or when no planner is listening.
+//!
+//!   instruct "pick up the red block and put it in the blue bin" [--timeout 120] [--json]
+
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Result};
+use arm_planner_msgs::{arm_planner_msgs as apm, std_msgs};
+use arm_planner_runtime::{qos, NodeConfig, RosArgs, RosNode};
+
+fn stamp_seconds(t: &arm_planner_msgs::builtin_interfaces::Time) -> f64 {
+    t.sec as f64 + t.nanosec as f64 * 1e-9
+}
+
+fn state_name(s: u8) -> &'static str {
+    match s {
+        apm::TaskStatus::PLANNING => "PLANNING",
+        apm::TaskStatus::EXECUTING => "EXECUTING",
+        apm::TaskStatus::SUCCEEDED => "SUCCEEDED",
+        apm::TaskStatus::FAILED => "FAILED",
+        apm::TaskStatus::CANCELLED => "CANCELLED",
+        _ => "UNKNOWN",
+    }
+}
+
+fn main() -> Result<()> {
+    let mut words = Vec::new();
+    let mut timeout = 120.0;
+    let mut json = false;
+    let mut ros: Vec<String> = vec!["instruct".into()];
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--timeout" => {
+                timeout = it
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .ok_or_else(|| anyhow::anyhow!("--timeout needs seconds"))?
+            }
+            "--json" => json = true,
+            "--ros-args" => {
+                ros.push(a);
+                ros.extend(it.by_ref());
+            }
+            _ => words.push(a),
+        }
+    }
+    let text = words.join(" ");
+    if text.trim().is_empty() {
+        bail!("usage: instruct \"<instruction>\" [--timeout S] [--json]");
+    }
+    let args = RosArgs::parse(ros)?;
+    arm_planner_runtime::logging::init(args.log_level, args.stdout_logs.unwrap_or(false));
+    let mut node = RosNode::start(NodeConfig::new("instruct", vec![], args)?)?;
+    let status_sub = node.subscription::<apm::TaskStatus>("task_status", qos::task_status())?;
+    let plan_sub = node.subscription::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
+    let publisher = node.publisher::<std_msgs::String>("instruction", qos::instruction())?;
+    node.spawn_background()?;
+    let start = Instant::now();
+    while node.matched_subscriptions(&publisher) == 0 {
+        if start.elapsed() > Duration::from_secs(15) {
+            eprintln!("no task_planner is listening on /instruction");
+            std::process::exit(2);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Statuses are latched (transient local): skip those from before this instruction.
+    let sent_at = stamp_seconds(&node.now()) - 0.5;
+    publisher
+        .publish(std_msgs::String { data: text.clone() })
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    println!("instruction: {text}");
+    let mut task_id: Option<String> = None;
+    let deadline = Instant::now() + Duration::from_secs_f64(timeout);
+    let mut last_line = String::new();
+    while Instant::now() < deadline {
+        while let Ok(Some((plan, _))) = plan_sub.take() {
+            if task_id.as_deref() == Some(plan.task_id.as_str()) {
+                println!(
+                    "plan from {} ({} sub-goals):",
+                    plan.planner,
+                    plan.subgoals.len()
+                );
+                for (i, s) in plan.subgoals.iter().enumerate() {
+                    let p = &s.position;
+                    match s.action_type.as_str() {
+                        apm::Subgoal::MOVE_CART => println!(
+                            "  {}. move_cart {} ({:.3}, {:.3}, {:.3})",
+                            i + 1,
+                            s.target_description,
+                            p.x,
+                            p.y,
+                            p.z
+                        ),
+                        other => println!("  {}. {other}", i + 1),
+                    }
+                }
+            }
+        }
+        while let Ok(Some((st, _))) = status_sub.take() {
+            if stamp_seconds(&st.header.stamp) < sent_at {
+                continue;
+            }
+            if task_id.is_none()
+                && st.state == apm::TaskStatus::PLANNING
+                && st.message.ends_with(text.trim())
+            {
+                task_id = Some(st.task_id.clone());
+            }
+            if task_id.as_deref() != Some(st.task_id.as_str()) {
+                continue;
+            }
+            let line = format!(
+                "[{}] {} {}/{}: {}",
+                state_name(st.state),
+                st.task_id,
+                st.current_subgoal + 1,
+                st.total_subgoals.max(1),
+                st.message
+            );
+            if line != last_line {
+                println!("{line}");
+                last_line = line;
+            }
+            if st.state >= apm::TaskStatus::SUCCEEDED {
+                let ok = st.state == apm::TaskStatus::SUCCEEDED;
+                if json {
+                    println!(
+                        "{}",
+                        serde_json::json!({
+                            "task_id": st.task_id, "state": state_name(st.state), "message": st.message,
+                            "path_length": st.path_length, "elapsed": st.elapsed, "success": ok,
+                        })
+                    );
+                }
+                println!(
+                    "{}: path {:.3} m, {:.2} s",
+                    state_name(st.state),
+                    st.path_length,
+                    st.elapsed
+                );
+                std::process::exit(if ok { 0 } else { 1 });
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    eprintln!("no end of the task within {timeout} s");
+    std::process::exit(2);
+}

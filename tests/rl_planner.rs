@@ -1,0 +1,110 @@
+//! rl_planner over real DDS: sim_node executes, an rclpy client publishes the plan and
+//! follows /task_status, as task_planner or an operator's script would.
+
+mod support;
+
+use std::process::Command;
+use std::time::Duration;
+
+use serde_json::Value;
+use support::{bin, domain, ros_env, run_rclpy, Proc};
+
+const SCRIPT: &str = "tests/rclpy/executor_client.py";
+const T: Duration = Duration::from_secs(90);
+const SUCCEEDED: i64 = 2;
+const FAILED: i64 = 3;
+
+fn start(domain: u16) -> (Proc, Proc) {
+    let mut sim = Command::new(bin("sim_node"));
+    sim.args(["--ros-args", "--params-file", "params/sim_node.yaml"]);
+    ros_env(&mut sim, domain);
+    let mut rl = Command::new(bin("rl_planner"));
+    rl.args(["--ros-args", "--params-file", "params/rl_planner.yaml"]);
+    ros_env(&mut rl, domain);
+    (Proc::spawn("sim_node", sim), Proc::spawn("rl_planner", rl))
+}
+
+fn final_state(r: &Value) -> i64 {
+    r["final"]["state"]
+        .as_i64()
+        .unwrap_or_else(|| panic!("no final status: {r}"))
+}
+
+#[test]
+fn rl_planner_completes_a_reach_subgoal_on_sim_node() {
+    let d = domain(40);
+    let (_sim, _rl) = start(d);
+    // From HOME (0.40, 0, 0.35) to a point 0.25 m away over the table.
+    let r = run_rclpy(
+        SCRIPT,
+        &[
+            "plan",
+            "--task-id",
+            "reach-1",
+            "--subgoal",
+            "move_cart,0.50,-0.15,0.20,0.01",
+        ],
+        d,
+        T,
+    );
+    assert!(r.get("error").is_none(), "{r}");
+    assert_eq!(final_state(&r), SUCCEEDED, "{r}");
+    let path = r["final"]["path_length"].as_f64().unwrap();
+    assert!(
+        path > 0.2 && path < 0.6,
+        "TCP path {path} m for a 0.25 m reach: {r}"
+    );
+    assert!(r["nonzero_commands"].as_i64().unwrap() > 10, "{r}");
+    assert_eq!(r["moving_commands_after_end"].as_i64(), Some(0), "{r}");
+    assert!(
+        r["at_rest"].as_bool().unwrap(),
+        "arm still moving after SUCCEEDED: {r}"
+    );
+    assert!(
+        !r["executing"].as_array().unwrap().is_empty(),
+        "no EXECUTING status: {r}"
+    );
+}
+
+#[test]
+fn bad_subgoals_fail_cleanly_and_nothing_moves() {
+    let d = domain(41);
+    let (_sim, _rl) = start(d);
+    let cases: [(&str, &[&str], &str); 5] = [
+        ("nan", &["move_cart,nan,0.1,0.2"], "not finite"),
+        ("unreachable", &["move_cart,0.75,0.5,0.6"], "unreachable"),
+        (
+            "outside",
+            &["move_cart,1.5,0.0,0.2"],
+            "outside the workspace",
+        ),
+        (
+            "below-table",
+            &["move_cart,0.4,0.0,-0.05"],
+            "outside the workspace",
+        ),
+        (
+            "unknown",
+            &["move_cart,0.4,0.0,0.2", "fly_to_moon"],
+            "unknown action_type",
+        ),
+    ];
+    for (id, subgoals, reason) in cases {
+        let mut args = vec!["plan", "--task-id", id];
+        for s in subgoals {
+            args.extend(["--subgoal", s]);
+        }
+        let r = run_rclpy(SCRIPT, &args, d, T);
+        assert!(r.get("error").is_none(), "{id}: {r}");
+        assert_eq!(final_state(&r), FAILED, "{id}: {r}");
+        let msg = r["final"]["message"].as_str().unwrap();
+        assert!(msg.contains(reason), "{id}: {msg:?} should say {reason:?}");
+        assert_eq!(
+            r["nonzero_commands"].as_i64(),
+            Some(0),
+            "{id}: the arm was commanded: {r}"
+        );
+        let moved = r["joint_change"].as_f64().unwrap();
+        assert!(moved < 1e-3, "{id}: joints moved {moved} rad");
+    }
+}
