@@ -2,6 +2,8 @@
 """rclpy side of the task_planner tests: publishes an instruction exactly as
 `ros2 topic pub --once /instruction std_msgs/String "{data: ...}"` would, then reports
 the /subgoals and /task_status that followed, as one JSON object on stdout.
+With --rosout it also reports what task_planner logged on /rosout meanwhile (the tests
+check that no secret reaches it).
 """
 import argparse
 import json
@@ -18,6 +20,7 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--timeout", type=float, default=20.0)
     p.add_argument("--settle", type=float, default=1.5, help="seconds to keep listening after the last event")
+    p.add_argument("--rosout", action="store_true", help="also report task_planner's /rosout messages")
     p.add_argument("instructions", nargs="+")
     a = p.parse_args()
     rclpy.init()
@@ -29,6 +32,15 @@ def main():
     node.create_subscription(TaskStatus, "/task_status", statuses.append,
                              QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                         durability=DurabilityPolicy.VOLATILE))
+    rosout = []
+    if a.rosout:
+        from rcl_interfaces.msg import Log
+        # Best effort matches a reliable publisher too; on loopback nothing is lost in practice.
+        node.create_subscription(
+            Log, "/rosout",
+            lambda m: rosout.append(m.msg) if "task_planner" in m.name else None,
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE))
     pub = node.create_publisher(String, "/instruction", 10)
     try:
         end = time.monotonic() + a.timeout
@@ -59,6 +71,7 @@ def main():
             } for m in subgoals],
             "statuses": [{"task_id": s.task_id, "state": s.state, "total": s.total_subgoals,
                           "message": s.message} for s in statuses],
+            "rosout": rosout,
         }), flush=True)
         return 0
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):

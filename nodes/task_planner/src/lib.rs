@@ -7,16 +7,23 @@
 //! - [`offline`]: the deterministic English/Chinese planner used without an LLM;
 //! - [`prompt`]: the LLM prompt (system, scene, few-shot) rendered from `assets/prompts`;
 //! - [`llm_client`]: a blocking OpenAI-compatible chat-completions client (DeepSeek by default);
-//! - [`llm_planner`]: prompt, ask, parse, validate, and a bounded repair loop.
+//! - [`llm_planner`]: prompt, ask, parse, validate, and a bounded repair loop;
+//! - [`backend`]: the node's choice of planner (`auto`, `offline`, `llm`) and offline fallback;
+//! - [`ros`]: conversions to and from `arm_planner_msgs`.
 
+pub mod backend;
 pub mod llm_client;
 pub mod llm_planner;
 pub mod offline;
 pub mod plan;
 pub mod prompt;
+pub mod ros;
 pub mod safety;
 pub mod scene_view;
 
+pub use backend::{
+    Backend, BackendKind, LlmSettings, PlanFailure, Planned, PlannerChoice, UnknownPlanner,
+};
 pub use llm_client::{ChatReply, LlmClient, LlmConfig, LlmError, Usage, API_KEY_ENV};
 pub use llm_planner::{LlmPlanError, LlmPlanner, PlanOutcome, DEFAULT_MAX_REPAIRS};
 pub use offline::{Assignment, Destination, InstructionError, OfflinePlanner};

@@ -1,22 +1,86 @@
 //! task_planner: /instruction (std_msgs/String) → a validated plan on /subgoals, with
 //! /task_status PLANNING, then FAILED (with the reasons, nothing published) or handed to
-//! execution. Planning runs on a worker thread so the node keeps answering meanwhile.
+//! execution. Planning (the LLM's HTTP round trips included) runs on a worker thread, outside
+//! any async runtime, so the node keeps answering meanwhile.
+//!
+//! The planner is chosen by the `planner` parameter (auto, offline, llm); see
+//! `task_planner::backend` for the rules and for `llm.fallback_offline`.
 
+use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use anyhow::Result;
-use arm_planner_msgs::{arm_planner_msgs as apm, geometry_msgs, std_msgs};
+use anyhow::{Context as _, Result};
+use arm_planner_msgs::{arm_planner_msgs as apm, std_msgs};
 use arm_planner_runtime::{header, qos, ParamSpec, RosNode};
-use task_planner::{ObjectKind, OfflinePlanner, Plan, SafetyLimits, SceneObjectView, SceneView};
+use task_planner::ros::{scene_view, subgoal_array};
+use task_planner::{
+    Backend, BackendKind, LlmConfig, LlmSettings, Plan, PlannerChoice, PromptTemplates,
+    SafetyLimits, SceneView, API_KEY_ENV, DEFAULT_MAX_REPAIRS,
+};
 
 fn specs() -> Vec<ParamSpec> {
     let d = SafetyLimits::default();
+    let llm = LlmConfig::default();
     vec![
         ParamSpec::new(
             "planner",
-            "offline",
-            "Planner backend: offline (deterministic, no network)",
+            "auto",
+            "Planner backend: auto (llm when DEEPSEEK_API_KEY is set, else offline), offline \
+             (deterministic, no network) or llm (alias deepseek)",
+        )
+        .read_only(),
+        ParamSpec::new(
+            "llm.base_url",
+            llm.base_url.as_str(),
+            "OpenAI-compatible API root; {base_url}/chat/completions is called",
+        )
+        .read_only(),
+        ParamSpec::new(
+            "llm.model",
+            llm.model.as_str(),
+            "Model name sent to the LLM server",
+        )
+        .read_only(),
+        ParamSpec::new(
+            "llm.timeout",
+            llm.timeout.as_secs_f64(),
+            "Timeout of one LLM request, connect to last byte (s)",
+        )
+        .read_only()
+        .range(0.1, 600.0),
+        ParamSpec::new(
+            "llm.max_retries",
+            llm.max_retries as i64,
+            "Retries of one request after a timeout, a connection error, 429 or 5xx",
+        )
+        .read_only()
+        .range(0.0, 10.0),
+        ParamSpec::new(
+            "llm.max_repairs",
+            DEFAULT_MAX_REPAIRS as i64,
+            "Repair rounds (errors fed back) after an invalid LLM plan before the task fails",
+        )
+        .read_only()
+        .range(0.0, 10.0),
+        ParamSpec::new(
+            "llm.fallback_offline",
+            false,
+            "Plan with the offline planner when the LLM cannot be reached (never when its plan \
+             is invalid)",
+        )
+        .read_only(),
+        ParamSpec::new(
+            "llm.json_mode",
+            llm.json_mode,
+            "Request response_format json_object (turn off for servers that reject it)",
+        )
+        .read_only(),
+        ParamSpec::new(
+            "llm.prompt_dir",
+            "",
+            "Folder with system.md, scene_template.md and few_shot.json; empty: the built-in \
+             prompt (assets/prompts)",
         )
         .read_only(),
         ParamSpec::new(
@@ -73,43 +137,6 @@ fn xyz(v: Vec<f64>, name: &str) -> Result<[f64; 3]> {
         .map_err(|_| anyhow::anyhow!("{name} needs 3 values, got {}", v.len()))
 }
 
-/// The planner's view of an arm_planner_msgs/Scene; objects of unknown kind are skipped.
-fn scene_view(msg: &apm::Scene) -> SceneView {
-    let objects = msg
-        .objects
-        .iter()
-        .filter_map(|o| {
-            let kind: ObjectKind = o.kind.parse().ok()?;
-            let p = &o.pose.position;
-            Some(SceneObjectView::new(
-                o.id.clone(),
-                kind,
-                o.color.clone(),
-                [p.x, p.y, p.z],
-                [o.size.x, o.size.y, o.size.z],
-            ))
-        })
-        .collect();
-    SceneView::new(objects)
-}
-
-fn subgoals_msg(plan: &Plan) -> Vec<apm::Subgoal> {
-    plan.subgoals
-        .iter()
-        .map(|s| apm::Subgoal {
-            action_type: s.action_type.as_str().to_string(),
-            target_description: s.target_description.clone(),
-            position: geometry_msgs::Point {
-                x: s.position[0],
-                y: s.position[1],
-                z: s.position[2],
-            },
-            tolerance: s.tolerance,
-            speed_scale: s.speed_scale,
-        })
-        .collect()
-}
-
 struct Job {
     task_id: String,
     instruction: String,
@@ -120,7 +147,8 @@ enum Outcome {
         task_id: String,
         instruction: String,
         plan: Plan,
-        planner: String,
+        planner: BackendKind,
+        note: String,
     },
     Failed {
         task_id: String,
@@ -130,11 +158,6 @@ enum Outcome {
 
 fn main() -> Result<()> {
     let mut node = RosNode::from_env_args("task_planner", specs())?;
-    let planner_name: String = node.param("planner")?;
-    anyhow::ensure!(
-        planner_name == "offline",
-        "planner '{planner_name}' is not available (offline)"
-    );
     let limits = SafetyLimits {
         min_z: node.param("safety.min_z")?,
         approach_height: node.param("safety.approach_height")?,
@@ -143,6 +166,7 @@ fn main() -> Result<()> {
         max_reach: node.param("safety.max_reach")?,
         ..SafetyLimits::default()
     };
+    let backend = backend(&node, limits.clone())?;
     let queue_size = node.param::<i64>("queue_size")? as usize;
     let max_len = node.param::<i64>("max_instruction_length")? as usize;
 
@@ -161,7 +185,6 @@ fn main() -> Result<()> {
     std::thread::Builder::new()
         .name("planner".into())
         .spawn(move || {
-            let planner = OfflinePlanner::new(limits);
             let mut scene: Option<SceneView> = None;
             for job in job_rx {
                 let deadline = Instant::now() + scene_timeout;
@@ -179,12 +202,13 @@ fn main() -> Result<()> {
                         task_id: job.task_id,
                         reason: "no /scene received: nothing to plan against".into(),
                     },
-                    Some(scene) => match planner.plan(&job.instruction, scene) {
-                        Ok(plan) => Outcome::Planned {
+                    Some(scene) => match backend.plan(&job.instruction, scene) {
+                        Ok(planned) => Outcome::Planned {
                             task_id: job.task_id,
                             instruction: job.instruction,
-                            plan,
-                            planner: "offline".into(),
+                            plan: planned.plan,
+                            planner: planned.planner,
+                            note: planned.note,
                         },
                         Err(e) => Outcome::Failed {
                             task_id: job.task_id,
@@ -223,7 +247,7 @@ fn main() -> Result<()> {
         .map(|d| d.as_secs())
         .unwrap_or(0);
     let mut count: u64 = 0;
-    tracing::info!("planning with the {planner_name} planner; waiting for /instruction");
+    tracing::info!("waiting for /instruction");
     while !shutdown.requested() {
         let mut idle = true;
         while let Ok(Some((msg, _))) = scene_sub.take() {
@@ -276,17 +300,22 @@ fn main() -> Result<()> {
                     instruction,
                     plan,
                     planner,
+                    note,
                 } => {
-                    let subgoals = subgoals_msg(&plan);
-                    let total = subgoals.len() as u32;
-                    tracing::info!("{task_id}: {total} sub-goals from the {planner} planner");
-                    let msg = apm::SubgoalArray {
-                        header: header(&node, "base_link"),
-                        task_id: task_id.clone(),
-                        instruction,
-                        planner,
-                        subgoals,
+                    let total = plan.len() as u32;
+                    let by = if note.is_empty() {
+                        format!("the {planner} planner")
+                    } else {
+                        format!("the {planner} planner ({note})")
                     };
+                    tracing::info!("{task_id}: {total} sub-goals from {by}");
+                    let msg = subgoal_array(
+                        header(&node, "base_link"),
+                        &task_id,
+                        &instruction,
+                        planner.name(),
+                        &plan,
+                    );
                     if let Err(e) = subgoals_pub.publish(msg) {
                         publish_status(status(
                             &node,
@@ -303,7 +332,7 @@ fn main() -> Result<()> {
                         &task_id,
                         apm::TaskStatus::PLANNING,
                         total,
-                        format!("planned {total} sub-goals; handed to execution"),
+                        format!("planned {total} sub-goals with {by}; handed to execution"),
                     ));
                 }
             }
@@ -314,6 +343,54 @@ fn main() -> Result<()> {
     }
     tracing::info!("task_planner stopping");
     Ok(())
+}
+
+/// The planner the parameters ask for. The key is read here and only handed to the client;
+/// the log says whether it is set, never what it is.
+fn backend(node: &RosNode, limits: SafetyLimits) -> Result<Backend> {
+    let choice: PlannerChoice = node.param::<String>("planner")?.parse()?;
+    let config = LlmConfig {
+        base_url: node.param("llm.base_url")?,
+        model: node.param("llm.model")?,
+        timeout: Duration::from_secs_f64(node.param("llm.timeout")?),
+        max_retries: node.param::<i64>("llm.max_retries")? as u32,
+        json_mode: node.param("llm.json_mode")?,
+        ..LlmConfig::default()
+    }
+    .with_api_key_from_env(API_KEY_ENV);
+    let (kind, why) = choice.resolve(config.api_key.is_some());
+    if kind == BackendKind::Offline {
+        tracing::info!("using the offline planner ({why})");
+        return Ok(Backend::offline(limits));
+    }
+    let prompt_dir: String = node.param("llm.prompt_dir")?;
+    let templates = if prompt_dir.trim().is_empty() {
+        PromptTemplates::builtin()?
+    } else {
+        PromptTemplates::load(&PathBuf::from(prompt_dir.trim()))
+            .with_context(|| format!("llm.prompt_dir {prompt_dir:?}"))?
+    };
+    let settings = LlmSettings {
+        max_repairs: node.param::<i64>("llm.max_repairs")? as u32,
+        fallback_offline: node.param("llm.fallback_offline")?,
+        config,
+    };
+    let c = &settings.config;
+    tracing::info!(
+        "using the llm planner ({why}): model {} at {}, timeout {:?}, {} retries, {} repair \
+         rounds; offline fallback when the LLM is unreachable: {}",
+        c.model,
+        c.endpoint(),
+        c.timeout,
+        c.max_retries,
+        settings.max_repairs,
+        if settings.fallback_offline {
+            "on (llm.fallback_offline)"
+        } else {
+            "off, the task fails"
+        }
+    );
+    Ok(Backend::llm(settings, templates, limits)?)
 }
 
 fn truncate(s: &str, n: usize) -> String {

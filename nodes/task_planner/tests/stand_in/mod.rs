@@ -1,6 +1,9 @@
 //! A local OpenAI-compatible stand-in server for the LLM client tests: real HTTP/1.1 over TCP
 //! on 127.0.0.1, one thread per connection, scripted responses in order (the last one repeats),
-//! and a record of every request received.
+//! and a record of every request received and of how long the server spent on each (from the
+//! last byte of the request to the last byte of the answer written), so that a benchmark can
+//! take the server's time out of the client's. Also used by the workspace tests
+//! (tests/task_planner.rs) and the latency benchmark, through `#[path]`.
 #![allow(dead_code)]
 
 use std::collections::HashMap;
@@ -8,7 +11,7 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::sync::{Arc, Mutex};
 use std::thread;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 
@@ -102,6 +105,7 @@ impl Recorded {
 pub struct StandIn {
     port: u16,
     requests: Arc<Mutex<Vec<Recorded>>>,
+    served: Arc<Mutex<Vec<Duration>>>,
 }
 
 impl StandIn {
@@ -111,18 +115,25 @@ impl StandIn {
         let listener = TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
         let port = listener.local_addr().unwrap().port();
         let requests = Arc::new(Mutex::new(Vec::new()));
+        let served = Arc::new(Mutex::new(Vec::new()));
         let script = Arc::new(script);
         let recorded = Arc::clone(&requests);
+        let timing = Arc::clone(&served);
         // The accept loop lives as long as the test process; each test has its own port.
         thread::spawn(move || {
             for stream in listener.incoming() {
                 let Ok(stream) = stream else { continue };
                 let (script, recorded) = (Arc::clone(&script), Arc::clone(&recorded));
+                let timing = Arc::clone(&timing);
                 // A connection per thread, so a sleeping answer does not hold up the next one.
-                thread::spawn(move || serve(stream, &script, &recorded));
+                thread::spawn(move || serve(stream, &script, &recorded, &timing));
             }
         });
-        Self { port, requests }
+        Self {
+            port,
+            requests,
+            served,
+        }
     }
 
     /// Base URL to give the client (no `/v1`).
@@ -137,16 +148,42 @@ impl StandIn {
     pub fn count(&self) -> usize {
         self.requests.lock().unwrap().len()
     }
+
+    /// The server's own time per answered request, in the order the answers were written.
+    /// An answer is counted just after its last byte is written, so a caller that has just
+    /// read it may have to wait a moment: see [`StandIn::wait_served`].
+    pub fn served(&self) -> Vec<Duration> {
+        self.served.lock().unwrap().clone()
+    }
+
+    /// Waits (up to `timeout`) until `n` answers have been written; false if they were not.
+    pub fn wait_served(&self, n: usize, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        while self.served.lock().unwrap().len() < n {
+            if Instant::now() >= end {
+                return false;
+            }
+            thread::sleep(Duration::from_micros(50));
+        }
+        true
+    }
 }
 
-fn serve(stream: TcpStream, script: &[Scripted], recorded: &Mutex<Vec<Recorded>>) {
+fn serve(
+    stream: TcpStream,
+    script: &[Scripted],
+    recorded: &Mutex<Vec<Recorded>>,
+    served: &Mutex<Vec<Duration>>,
+) {
     let _ = stream.set_read_timeout(Some(Duration::from_secs(10)));
+    let _ = stream.set_nodelay(true);
     let mut reader = BufReader::new(match stream.try_clone() {
         Ok(s) => s,
         Err(_) => return,
     });
     // Keep-alive: serve requests on this connection until the client closes it.
     while let Some(request) = read_request(&mut reader) {
+        let received = Instant::now();
         let answer = {
             let mut all = recorded.lock().unwrap();
             all.push(request);
@@ -156,6 +193,7 @@ fn serve(stream: TcpStream, script: &[Scripted], recorded: &Mutex<Vec<Recorded>>
         if write_response(&stream, &answer).is_err() {
             return;
         }
+        served.lock().unwrap().push(received.elapsed());
     }
 }
 
@@ -205,8 +243,11 @@ fn write_response(mut stream: &TcpStream, answer: &Scripted) -> std::io::Result<
         head.push_str(&format!("{name}: {value}\r\n"));
     }
     head.push_str("\r\n");
-    stream.write_all(head.as_bytes())?;
-    stream.write_all(answer.body.as_bytes())?;
+    // One write: head and body in separate segments would meet Nagle's algorithm and the
+    // client's delayed ACK, a ≈40 ms stall on a kept-alive connection that is nobody's time.
+    let mut bytes = head.into_bytes();
+    bytes.extend_from_slice(answer.body.as_bytes());
+    stream.write_all(&bytes)?;
     stream.flush()
 }
 

@@ -1,0 +1,31 @@
+# task_planner: instruction -> validated sub-goals (DESIGN.md §3).
+# planner: auto   = the LLM planner when DEEPSEEK_API_KEY is set, else the offline planner;
+#          offline = deterministic English/Chinese planner, no network;
+#          llm     = the LLM planner (alias deepseek), also for keyless local servers.
+# The key is read from DEEPSEEK_API_KEY only; it never goes into a parameter or a log.
+# llm.fallback_offline: when the LLM cannot be reached (connection error, timeout, 429/5xx
+# after the retries) plan with the offline planner instead (the SubgoalArray then says
+# "offline"). Off by default: the task fails rather than the arm acting on a plan from a
+# planner the user did not ask for. An LLM plan that is still invalid after the repair
+# rounds always fails the task, fallback or not.
+task_planner:
+  ros__parameters:
+    planner: auto
+    queue_size: 8
+    max_instruction_length: 500
+    scene_timeout: 5.0
+    llm:
+      base_url: https://api.deepseek.com   # Ollama: http://localhost:11434/v1
+      model: deepseek-chat
+      timeout: 30.0          # s, per request
+      max_retries: 3         # after a timeout, connection error, 429 or 5xx
+      max_repairs: 2         # rounds with the validation errors fed back
+      fallback_offline: false
+      json_mode: true
+      prompt_dir: ""         # empty: the built-in prompt (assets/prompts)
+    safety:
+      min_z: 0.02
+      approach_height: 0.2
+      workspace_min: [0.15, -0.5, 0.0]
+      workspace_max: [0.75, 0.5, 0.6]
+      max_reach: 0.8
