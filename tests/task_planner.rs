@@ -69,6 +69,8 @@ fn start_planner_with_key(domain: u16, params: &[String], tag: &str) -> (Proc, P
 fn assert_key_never_logged(mut planner: Proc, log: &PathBuf, r: &Value) -> String {
     planner.terminate(Duration::from_secs(5));
     let text = std::fs::read_to_string(log).unwrap_or_default();
+    // The text goes into every failure message below; the file is not needed any more.
+    let _ = std::fs::remove_file(log);
     assert!(
         text.contains("using the llm planner"),
         "the node's log is not what was expected:\n{text}"

@@ -118,16 +118,18 @@ pub enum PlanFailure {
     #[error("{0}")]
     Llm(#[from] LlmPlanError),
     #[error("{llm}; the offline fallback failed too: {offline}")]
+    // Boxed: both errors at once would make every Result of plan() that large.
     Fallback {
-        llm: LlmPlanError,
-        offline: InstructionError,
+        llm: Box<LlmPlanError>,
+        offline: Box<InstructionError>,
     },
 }
 
 pub enum Backend {
     Offline(OfflinePlanner),
     Llm {
-        planner: LlmPlanner,
+        // Boxed: the LLM planner (client, templates) is several times the offline one.
+        planner: Box<LlmPlanner>,
         fallback: Option<OfflinePlanner>,
     },
 }
@@ -161,8 +163,9 @@ impl Backend {
         let fallback = settings
             .fallback_offline
             .then(|| OfflinePlanner::new(limits.clone()));
-        let planner =
-            LlmPlanner::new(client, templates, limits).with_max_repairs(settings.max_repairs);
+        let planner = Box::new(
+            LlmPlanner::new(client, templates, limits).with_max_repairs(settings.max_repairs),
+        );
         Ok(Self::Llm { planner, fallback })
     }
 
@@ -208,7 +211,10 @@ impl Backend {
                                      unreachable: {e}"
                                 ),
                             }),
-                            Err(offline) => Err(PlanFailure::Fallback { llm: e, offline }),
+                            Err(offline) => Err(PlanFailure::Fallback {
+                                llm: Box::new(e),
+                                offline: Box::new(offline),
+                            }),
                         }
                     }
                     _ => Err(e.into()),

@@ -166,7 +166,7 @@ fn main() -> Result<()> {
         max_reach: node.param("safety.max_reach")?,
         ..SafetyLimits::default()
     };
-    let backend = backend(&node, limits.clone())?;
+    let backend = backend(&node, limits)?;
     let queue_size = node.param::<i64>("queue_size")? as usize;
     let max_len = node.param::<i64>("max_instruction_length")? as usize;
 
