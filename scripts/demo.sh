@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
-# The main command (README). Until the full demo lands (bringup issue), this is a smoke
-# of the graph's foundation over real DDS: a Rust node of the runtime and rclpy talk.
+# The main command (README): the pick-and-place demo on the simulator, no API key needed.
+# Starts sim_node (rapier physics), rl_planner (the PPO reach policy) and task_planner
+# (the offline planner unless DEMO_PLANNER=auto and DEEPSEEK_API_KEY is set) as separate
+# processes over DDS, sends the instruction and follows /task_status to the end.
+#   scripts/demo.sh ["another instruction"]
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
@@ -10,11 +13,22 @@ cargo build --workspace --all-targets --locked
 # shellcheck disable=SC1091
 source .venv/arm_planner_env.sh
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42} ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
-./target/debug/interop_node --ros-args -r __node:=arm_planner_smoke &
-node=$!
-trap 'kill "$node" 2>/dev/null || true; wait "$node" 2>/dev/null || true' EXIT
-python3 tests/rclpy/interop.py graph --name arm_planner_smoke --ns / |
-  python3 -c 'import json,sys; d=json.load(sys.stdin); print("rclpy sees the Rust node:", d["found"]); [print("  ", t, v["types"][0]) for t, v in sorted(d["topics"].items())]'
-python3 tests/rclpy/interop.py pub-instruction --data "pick up the red block and put it in the blue bin"
-python3 tests/rclpy/interop.py echo-joint-states --count 100 |
-  python3 -c 'import json,sys; d=json.load(sys.stdin); print("rclpy received %d JointState messages at %.1f Hz from the Rust node" % (d["count"], d["stamp_rate_hz"]))'
+instruction=${1:-"pick up the red block and put it in the blue bin"}
+logs=$(mktemp -d /tmp/arm_planner_demo.XXXXXX)
+pids=()
+stop() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
+}
+trap stop EXIT
+bin=target/debug
+"$bin/sim_node" --ros-args --params-file params/sim_node.yaml >"$logs/sim_node.log" 2>&1 & pids+=($!)
+"$bin/rl_planner" --ros-args --params-file params/rl_planner.yaml >"$logs/rl_planner.log" 2>&1 & pids+=($!)
+"$bin/task_planner" --ros-args --params-file params/task_planner.yaml -p "planner:=${DEMO_PLANNER:-offline}" >"$logs/task_planner.log" 2>&1 & pids+=($!)
+echo "nodes started (logs in $logs)"
+status=0
+"$bin/instruct" "$instruction" --timeout 120 || status=$?
+for p in "${pids[@]}"; do
+  kill -0 "$p" 2>/dev/null || { echo "a node died; see $logs" >&2; status=3; }
+done
+exit "$status"

@@ -25,6 +25,34 @@ fn state_name(s: u8) -> &'static str {
     }
 }
 
+/// Where each block is: its centre and the bin it is in, if any.
+fn block_places(scene: &apm::Scene) -> Vec<(String, [f64; 3], Option<String>)> {
+    let bins: Vec<&apm::SceneObject> = scene
+        .objects
+        .iter()
+        .filter(|o| o.kind == apm::SceneObject::KIND_BIN)
+        .collect();
+    scene
+        .objects
+        .iter()
+        .filter(|o| o.kind == apm::SceneObject::KIND_BLOCK)
+        .map(|b| {
+            let p = &b.pose.position;
+            let inside = bins.iter().find(|bin| {
+                let c = &bin.pose.position;
+                (p.x - c.x).abs() < bin.size.x / 2.0
+                    && (p.y - c.y).abs() < bin.size.y / 2.0
+                    && p.z < c.z + bin.size.z / 2.0
+            });
+            (
+                b.id.clone(),
+                [p.x, p.y, p.z],
+                inside.map(|bin| bin.id.clone()),
+            )
+        })
+        .collect()
+}
+
 fn main() -> Result<()> {
     let mut words = Vec::new();
     let mut timeout = 120.0;
@@ -56,6 +84,8 @@ fn main() -> Result<()> {
     let mut node = RosNode::start(NodeConfig::new("instruct", vec![], args)?)?;
     let status_sub = node.subscription::<apm::TaskStatus>("task_status", qos::task_status())?;
     let plan_sub = node.subscription::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
+    let scene_sub = node.subscription::<apm::Scene>("scene", qos::scene())?;
+    let mut scene: Option<apm::Scene> = None;
     let publisher = node.publisher::<std_msgs::String>("instruction", qos::instruction())?;
     node.spawn_background()?;
     let start = Instant::now();
@@ -99,6 +129,9 @@ fn main() -> Result<()> {
                 }
             }
         }
+        while let Ok(Some((s, _))) = scene_sub.take() {
+            scene = Some(s);
+        }
         while let Ok(Some((st, _))) = status_sub.take() {
             if stamp_seconds(&st.header.stamp) < sent_at {
                 continue;
@@ -126,21 +159,43 @@ fn main() -> Result<()> {
             }
             if st.state >= apm::TaskStatus::SUCCEEDED {
                 let ok = st.state == apm::TaskStatus::SUCCEEDED;
-                if json {
-                    println!(
-                        "{}",
-                        serde_json::json!({
-                            "task_id": st.task_id, "state": state_name(st.state), "message": st.message,
-                            "path_length": st.path_length, "elapsed": st.elapsed, "success": ok,
-                        })
-                    );
-                }
                 println!(
                     "{}: path {:.3} m, {:.2} s",
                     state_name(st.state),
                     st.path_length,
                     st.elapsed
                 );
+                // The scene a moment later, once a released block has settled.
+                let settle = Instant::now() + Duration::from_millis(1500);
+                while Instant::now() < settle {
+                    while let Ok(Some((s, _))) = scene_sub.take() {
+                        scene = Some(s);
+                    }
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                let places = scene.as_ref().map(block_places).unwrap_or_default();
+                for (id, p, bin) in &places {
+                    let place = bin
+                        .as_ref()
+                        .map(|b| format!("in {b}"))
+                        .unwrap_or_else(|| "not in a bin".into());
+                    println!("  {id} at ({:.3}, {:.3}, {:.3}): {place}", p[0], p[1], p[2]);
+                }
+                if json {
+                    let blocks: Vec<_> = places
+                        .iter()
+                        .map(
+                            |(id, p, bin)| serde_json::json!({"id": id, "position": p, "bin": bin}),
+                        )
+                        .collect();
+                    println!(
+                        "{}",
+                        serde_json::json!({
+                            "task_id": st.task_id, "state": state_name(st.state), "message": st.message,
+                            "path_length": st.path_length, "elapsed": st.elapsed, "success": ok, "blocks": blocks,
+                        })
+                    );
+                }
                 std::process::exit(if ok { 0 } else { 1 });
             }
         }

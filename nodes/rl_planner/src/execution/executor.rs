@@ -16,6 +16,11 @@ pub struct ExecutionConfig {
     /// the policy (m); 0 leaves the whole move to the policy.
     pub precision_radius: f64,
     pub precision: PrecisionServo,
+    /// A policy that gets no closer than `stall_progress` (m) for `stall_timeout` (s) hands
+    /// the rest of the move to the precision servo (a learned policy can have dead spots;
+    /// the arm must still get there).
+    pub stall_timeout: f64,
+    pub stall_progress: f64,
     /// A move_cart ends when the TCP is within tolerance and no joint moves faster than this (rad/s).
     pub settle_speed: f64,
     /// Longest a move_cart or move_home may take (s).
@@ -39,6 +44,8 @@ impl Default for ExecutionConfig {
         ExecutionConfig {
             precision_radius: 0.05,
             precision: PrecisionServo::default(),
+            stall_timeout: 0.5,
+            stall_progress: 0.005,
             settle_speed: 0.05,
             move_timeout: 10.0,
             feedback_timeout: 0.2,
@@ -105,6 +112,11 @@ enum StepState {
     Starting,
     Moving {
         since: f64,
+        /// Closest the TCP came so far, and when it last got closer by stall_progress.
+        best: f64,
+        improved: f64,
+        /// The precision servo took over from a stalled policy.
+        servo: bool,
     },
     Gripping {
         since: f64,
@@ -129,6 +141,8 @@ pub struct SubgoalExecutor {
     velocity_limits: JointVector,
     feedback: Option<JointFeedback>,
     task: Option<ActiveTask>,
+    /// Moves the precision servo finished after the policy stalled (since start).
+    pub servo_fallbacks: u64,
 }
 
 fn max_abs(v: &JointVector) -> f64 {
@@ -144,6 +158,7 @@ impl SubgoalExecutor {
             velocity_limits: model.arm_limits().map(|l| l.velocity),
             feedback: None,
             task: None,
+            servo_fallbacks: 0,
         }
     }
 
@@ -256,17 +271,13 @@ impl SubgoalExecutor {
                 }
             }
         };
-        let step = task.plan.steps[task.index].clone();
+        let (index, total) = (task.index, task.plan.steps.len());
+        let step = task.plan.steps[index].clone();
         let mut tick = ExecutorTick::default();
         let state = task.state.clone();
         match (&step, state) {
             (_, StepState::Starting) => {
-                let msg = format!(
-                    "sub-goal {}/{}: {}",
-                    task.index + 1,
-                    task.plan.steps.len(),
-                    step.describe()
-                );
+                let msg = format!("sub-goal {}/{}: {}", index + 1, total, step.describe());
                 tick.events.push(self.executing(msg, now));
                 let t = self.task.as_mut().expect("task");
                 match &step {
@@ -280,7 +291,12 @@ impl SubgoalExecutor {
                         };
                     }
                     _ => {
-                        t.state = StepState::Moving { since: now };
+                        t.state = StepState::Moving {
+                            since: now,
+                            best: f64::INFINITY,
+                            improved: now,
+                            servo: false,
+                        };
                         let mut rest = self.tick(now);
                         tick.events.append(&mut rest.events);
                         tick.velocity = rest.velocity;
@@ -295,17 +311,46 @@ impl SubgoalExecutor {
                     speed_scale,
                     ..
                 },
-                StepState::Moving { since },
+                StepState::Moving {
+                    since,
+                    mut best,
+                    mut improved,
+                    mut servo,
+                },
             ) => {
                 let tcp = self.kinematics.tcp_position(&fb.q);
                 let d = (tcp - target).norm();
+                if d < best - self.config.stall_progress {
+                    best = d;
+                    improved = now;
+                }
+                if !servo
+                    && d >= self.config.precision_radius
+                    && now - improved > self.config.stall_timeout
+                {
+                    servo = true;
+                    self.servo_fallbacks += 1;
+                    tracing::warn!(
+                        "sub-goal {}: the policy made no progress for {:.1} s at {d:.3} m; the precision servo finishes the move",
+                        index + 1,
+                        self.config.stall_timeout
+                    );
+                }
+                if let Some(t) = self.task.as_mut() {
+                    t.state = StepState::Moving {
+                        since,
+                        best,
+                        improved,
+                        servo,
+                    };
+                }
                 if d < *tolerance && max_abs(&fb.qdot) < self.config.settle_speed {
                     return self.advance(now);
                 }
                 if now - since > self.config.move_timeout {
-                    return self.fail(format!("sub-goal {}: did not reach the target within {:.1} s (distance {:.3} m)", task.index + 1, self.config.move_timeout, d), now);
+                    return self.fail(format!("sub-goal {}: did not reach the target within {:.1} s (distance {:.3} m)", index + 1, self.config.move_timeout, d), now);
                 }
-                let v = if d < self.config.precision_radius {
+                let v = if servo || d < self.config.precision_radius {
                     self.config
                         .precision
                         .command(&self.kinematics, &fb.q, target)
@@ -318,7 +363,7 @@ impl SubgoalExecutor {
                 };
                 tick.velocity = Some(scale_to_limits(&v, &self.velocity_limits, *speed_scale));
             }
-            (PlannedStep::MoveHome { speed_scale }, StepState::Moving { since }) => {
+            (PlannedStep::MoveHome { speed_scale }, StepState::Moving { since, .. }) => {
                 let err: JointVector = std::array::from_fn(|i| HOME[i] - fb.q[i]);
                 if max_abs(&err) < self.config.home_tolerance
                     && max_abs(&fb.qdot) < self.config.settle_speed
@@ -329,7 +374,7 @@ impl SubgoalExecutor {
                     return self.fail(
                         format!(
                             "sub-goal {}: home not reached within {:.1} s",
-                            task.index + 1,
+                            index + 1,
                             self.config.move_timeout
                         ),
                         now,
@@ -362,7 +407,7 @@ impl SubgoalExecutor {
                         && fb.fingers.iter().all(|&f| f < self.config.empty_grasp_gap)
                     {
                         return self.fail(
-                            format!("sub-goal {}: the gripper closed on nothing", task.index + 1),
+                            format!("sub-goal {}: the gripper closed on nothing", index + 1),
                             now,
                         );
                     }
@@ -372,7 +417,7 @@ impl SubgoalExecutor {
                     return self.fail(
                         format!(
                             "sub-goal {}: the gripper did not settle within {:.1} s",
-                            task.index + 1,
+                            index + 1,
                             self.config.gripper_timeout
                         ),
                         now,

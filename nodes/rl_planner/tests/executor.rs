@@ -1,0 +1,230 @@
+//! The sub-goal executor without DDS: the shipped reach policy and the precision servo
+//! drive the kinematic arm through a plan; stale feedback, pre-emption and an empty
+//! grasp each end the task with the arm told to stop.
+
+use std::path::PathBuf;
+
+use nalgebra::Point3;
+use rl_planner::execution::{
+    ExecutionConfig, ExecutionPlan, JointFeedback, PlannedStep, StatusEvent, SubgoalExecutor,
+    TaskOutcome,
+};
+use rl_planner::ActorCritic;
+use sim_node::{default_urdf_path, ArmBackend, KinematicArmBackend, RobotModel, ARM_DOF, HOME};
+
+const DT: f64 = 1.0 / 60.0;
+
+fn setup() -> (RobotModel, SubgoalExecutor) {
+    let model = RobotModel::from_urdf_file(default_urdf_path()).unwrap();
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/policies/reach.safetensors");
+    let policy = ActorCritic::load_with_card(&model, &path).unwrap();
+    let exec = SubgoalExecutor::new(ExecutionConfig::default(), policy, &model);
+    (model, exec)
+}
+
+fn move_to(x: f64, y: f64, z: f64, tolerance: f64) -> PlannedStep {
+    PlannedStep::MoveCart {
+        target: Point3::new(x, y, z),
+        tolerance,
+        speed_scale: 1.0,
+        description: "test".into(),
+    }
+}
+
+fn feedback(arm: &KinematicArmBackend, fingers: &[f64], time: f64) -> JointFeedback {
+    JointFeedback {
+        q: arm.joint_positions(),
+        qdot: arm.joint_velocities(),
+        fingers: fingers.to_vec(),
+        time,
+    }
+}
+
+fn finished(events: &[StatusEvent]) -> Option<(TaskOutcome, f64)> {
+    events.iter().find_map(|e| match e {
+        StatusEvent::Finished {
+            outcome,
+            path_length,
+            ..
+        } => Some((outcome.clone(), *path_length)),
+        _ => None,
+    })
+}
+
+/// Runs the loop until the task ends or `limit` s pass; returns the outcome, the path
+/// and the last command.
+fn run(
+    exec: &mut SubgoalExecutor,
+    arm: &mut KinematicArmBackend,
+    t: &mut f64,
+    limit: f64,
+    fingers: &[f64],
+) -> Option<(TaskOutcome, f64, [f64; ARM_DOF])> {
+    let end = *t + limit;
+    let mut last = [0.0; ARM_DOF];
+    while *t < end {
+        exec.on_feedback(feedback(arm, fingers, *t));
+        let tick = exec.tick(*t);
+        if let Some(v) = tick.velocity {
+            last = v;
+        }
+        if let Some((o, p)) = finished(&tick.events) {
+            return Some((o, p, last));
+        }
+        arm.advance(&last, DT);
+        *t += DT;
+    }
+    None
+}
+
+#[test]
+fn a_two_move_plan_reaches_each_target_to_tolerance_and_stops() {
+    let (model, mut exec) = setup();
+    let mut arm = KinematicArmBackend::new(&model);
+    arm.reset(&HOME).unwrap();
+    let plan = ExecutionPlan {
+        task_id: "two-moves".into(),
+        steps: vec![
+            move_to(0.45, -0.15, 0.20, 0.005),
+            move_to(0.45, -0.15, 0.02, 0.005),
+            move_to(0.28, 0.38, 0.20, 0.01),
+        ],
+    };
+    let mut t = 0.0;
+    exec.submit(plan, t);
+    let (outcome, path, last) = run(&mut exec, &mut arm, &mut t, 30.0, &[]).expect("the task ends");
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+    let tcp = arm.tcp_position();
+    assert!(
+        (tcp - Point3::new(0.28, 0.38, 0.20)).norm() < 0.01,
+        "ended at {tcp}"
+    );
+    assert_eq!(last, [0.0; ARM_DOF], "the last command is a stop");
+    // Straight-line lower bound: 0.15 + 0.18 + 0.58.
+    assert!(path > 0.85 && path < 2.0, "path {path}");
+    // The precision servo ends with the tool pointing down (a grasp needs it).
+    let tool_z = arm.tcp_pose().rotation * nalgebra::Vector3::z();
+    assert!(tool_z.z < -0.99, "tool axis {tool_z}");
+}
+
+#[test]
+fn stale_feedback_stops_the_arm_and_fails_the_task() {
+    let (model, mut exec) = setup();
+    let mut arm = KinematicArmBackend::new(&model);
+    arm.reset(&HOME).unwrap();
+    let mut t = 0.0;
+    exec.submit(
+        ExecutionPlan {
+            task_id: "stale".into(),
+            steps: vec![move_to(0.5, 0.2, 0.1, 0.005)],
+        },
+        t,
+    );
+    assert!(
+        run(&mut exec, &mut arm, &mut t, 0.5, &[]).is_none(),
+        "still moving after 0.5 s"
+    );
+    // Feedback stops: within the timeout the executor keeps commanding, after it stops.
+    let last_feedback = t;
+    let mut stopped_at = None;
+    while t < last_feedback + 1.0 {
+        let tick = exec.tick(t);
+        if let Some((TaskOutcome::Failed(reason), _)) = finished(&tick.events) {
+            assert!(reason.contains("stale"), "{reason}");
+            assert_eq!(tick.velocity, Some([0.0; ARM_DOF]));
+            stopped_at = Some(t);
+            break;
+        }
+        t += DT;
+    }
+    let stopped_at = stopped_at.expect("the task fails on stale feedback");
+    let waited = stopped_at - last_feedback;
+    assert!(
+        waited <= ExecutionConfig::default().feedback_timeout + DT + 1e-9,
+        "waited {waited} s"
+    );
+    assert!(!exec.is_busy());
+    assert_eq!(
+        exec.tick(t + 1.0).velocity,
+        None,
+        "nothing is commanded after the failure"
+    );
+}
+
+#[test]
+fn a_new_plan_preempts_the_running_one() {
+    let (model, mut exec) = setup();
+    let mut arm = KinematicArmBackend::new(&model);
+    arm.reset(&HOME).unwrap();
+    let mut t = 0.0;
+    exec.submit(
+        ExecutionPlan {
+            task_id: "first".into(),
+            steps: vec![move_to(0.5, -0.3, 0.1, 0.005)],
+        },
+        t,
+    );
+    assert!(run(&mut exec, &mut arm, &mut t, 0.5, &[]).is_none());
+    let tick = exec.submit(
+        ExecutionPlan {
+            task_id: "second".into(),
+            steps: vec![move_to(0.4, 0.2, 0.25, 0.005)],
+        },
+        t,
+    );
+    match &tick.events[..] {
+        [StatusEvent::Finished {
+            task_id,
+            outcome: TaskOutcome::Cancelled(reason),
+            ..
+        }] => {
+            assert_eq!(task_id, "first");
+            assert!(reason.contains("second"), "{reason}");
+        }
+        other => panic!("expected the first task cancelled, got {other:?}"),
+    }
+    assert_eq!(tick.velocity, Some([0.0; ARM_DOF]));
+    let (outcome, _, _) = run(&mut exec, &mut arm, &mut t, 20.0, &[]).expect("second ends");
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+    assert!((arm.tcp_position() - Point3::new(0.4, 0.2, 0.25)).norm() < 0.005);
+}
+
+#[test]
+fn closing_on_nothing_fails_and_an_open_confirms_from_the_fingers() {
+    let (model, mut exec) = setup();
+    let mut arm = KinematicArmBackend::new(&model);
+    arm.reset(&HOME).unwrap();
+    let mut t = 0.0;
+    exec.submit(
+        ExecutionPlan {
+            task_id: "empty".into(),
+            steps: vec![PlannedStep::Gripper { close: true }],
+        },
+        t,
+    );
+    let (outcome, _, _) = run(&mut exec, &mut arm, &mut t, 5.0, &[0.0, 0.0]).expect("ends");
+    assert!(
+        matches!(&outcome, TaskOutcome::Failed(r) if r.contains("closed on nothing")),
+        "{outcome:?}"
+    );
+    exec.submit(
+        ExecutionPlan {
+            task_id: "open".into(),
+            steps: vec![PlannedStep::Gripper { close: false }],
+        },
+        t,
+    );
+    let (outcome, _, _) = run(&mut exec, &mut arm, &mut t, 5.0, &[0.04, 0.04]).expect("ends");
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+    // A grasp that closes on a 4 cm block (fingers stop at ≈ 0.019 m) succeeds.
+    exec.submit(
+        ExecutionPlan {
+            task_id: "grasp".into(),
+            steps: vec![PlannedStep::Gripper { close: true }],
+        },
+        t,
+    );
+    let (outcome, _, _) = run(&mut exec, &mut arm, &mut t, 5.0, &[0.019, 0.019]).expect("ends");
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+}
