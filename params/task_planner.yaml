@@ -11,6 +11,7 @@
 task_planner:
   ros__parameters:
     planner: auto
+    executor_wait: 5.0      # s a plan waits for rl_planner on /subgoals before the task fails
     queue_size: 8
     max_instruction_length: 500
     scene_timeout: 5.0

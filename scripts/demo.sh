@@ -14,21 +14,16 @@ cargo build --workspace --all-targets --locked
 source .venv/arm_planner_env.sh
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42} ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 instruction=${1:-"pick up the red block and put it in the blue bin"}
-logs=$(mktemp -d /tmp/arm_planner_demo.XXXXXX)
-pids=()
-stop() {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-  for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
-}
-trap stop EXIT
-bin=target/debug
-"$bin/sim_node" --ros-args --params-file params/sim_node.yaml >"$logs/sim_node.log" 2>&1 & pids+=($!)
-"$bin/rl_planner" --ros-args --params-file params/rl_planner.yaml >"$logs/rl_planner.log" 2>&1 & pids+=($!)
-"$bin/task_planner" --ros-args --params-file params/task_planner.yaml -p "planner:=${DEMO_PLANNER:-offline}" >"$logs/task_planner.log" 2>&1 & pids+=($!)
-echo "nodes started (logs in $logs)"
+log=$(mktemp /tmp/arm_planner_demo.XXXXXX.log)
+# The launcher runs the graph (params/launch/sim.yaml) and stops every node on exit.
+target/debug/launch params/launch/sim.yaml --set "task_planner.planner=${DEMO_PLANNER:-offline}" >"$log" 2>&1 &
+launcher=$!
+trap 'kill -INT "$launcher" 2>/dev/null || true; wait "$launcher" 2>/dev/null || true' EXIT
+echo "graph started: sim_node, rl_planner, task_planner (node logs in $log)"
 status=0
-"$bin/instruct" "$instruction" --timeout 120 || status=$?
-for p in "${pids[@]}"; do
-  kill -0 "$p" 2>/dev/null || { echo "a node died; see $logs" >&2; status=3; }
-done
+target/debug/instruct "$instruction" --timeout 120 || status=$?
+if ! kill -0 "$launcher" 2>/dev/null; then
+  echo "the graph stopped early; see $log" >&2
+  status=3
+fi
 exit "$status"

@@ -83,19 +83,33 @@ fn main() -> Result<()> {
     arm_planner_runtime::logging::init(args.log_level, args.stdout_logs.unwrap_or(false));
     let mut node = RosNode::start(NodeConfig::new("instruct", vec![], args)?)?;
     let status_sub = node.subscription::<apm::TaskStatus>("task_status", qos::task_status())?;
-    let plan_sub = node.subscription::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
     let scene_sub = node.subscription::<apm::Scene>("scene", qos::scene())?;
     let mut scene: Option<apm::Scene> = None;
     let publisher = node.publisher::<std_msgs::String>("instruction", qos::instruction())?;
     node.spawn_background()?;
+    // Wait for the planner and for an executor on /subgoals (before this command's own
+    // reader exists, any reader there is rl_planner's): a plan handed over to nobody is lost.
     let start = Instant::now();
-    while node.matched_subscriptions(&publisher) == 0 {
-        if start.elapsed() > Duration::from_secs(15) {
-            eprintln!("no task_planner is listening on /instruction");
+    loop {
+        let planner = node.matched_subscriptions(&publisher) > 0;
+        let executor = node.topic_subscriptions("subgoals")? > 0;
+        if planner && executor {
+            break;
+        }
+        if start.elapsed() > Duration::from_secs(20) {
+            let missing = if planner {
+                "no executor (rl_planner) is subscribed to /subgoals"
+            } else {
+                "no task_planner is listening on /instruction"
+            };
+            eprintln!("{missing}");
             std::process::exit(2);
         }
         std::thread::sleep(Duration::from_millis(50));
     }
+    let plan_sub = node.subscription::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
+    // Let discovery settle: this reader (for printing the plan) and rl_planner's are matched.
+    std::thread::sleep(Duration::from_millis(500));
     // Statuses are latched (transient local): skip those from before this instruction.
     let sent_at = stamp_seconds(&node.now()) - 0.5;
     publisher

@@ -260,6 +260,11 @@ impl RosNode {
         publisher.get_subscription_count(&self.node)
     }
 
+    /// Subscriptions discovered on a topic (resolved like any topic name), from any node.
+    pub fn topic_subscriptions(&self, topic: &str) -> Result<usize, NodeError> {
+        Ok(self.node.subscription_count(&self.resolve(topic)?))
+    }
+
     /// Now, as a message stamp (follows /clock when use_sim_time is set).
     pub fn now(&self) -> arm_planner_msgs::builtin_interfaces::Time {
         stamp_from_nanos(self.node.time_now().to_nanos())

@@ -19,6 +19,15 @@ use task_planner::{
     SafetyLimits, SceneView, API_KEY_ENV, DEFAULT_MAX_REPAIRS,
 };
 
+/// A plan waiting for an executor to be matched on /subgoals.
+struct PendingPlan {
+    deadline: Instant,
+    msg: apm::SubgoalArray,
+    task_id: String,
+    total: u32,
+    by: String,
+}
+
 fn specs() -> Vec<ParamSpec> {
     let d = SafetyLimits::default();
     let llm = LlmConfig::default();
@@ -83,6 +92,12 @@ fn specs() -> Vec<ParamSpec> {
              prompt (assets/prompts)",
         )
         .read_only(),
+        ParamSpec::new(
+            "executor_wait",
+            5.0,
+            "How long a finished plan waits for an executor (rl_planner) subscribed to /subgoals before the task fails (s)",
+        )
+        .range(0.0, 120.0),
         ParamSpec::new(
             "queue_size",
             8i64,
@@ -247,6 +262,7 @@ fn main() -> Result<()> {
         .map(|d| d.as_secs())
         .unwrap_or(0);
     let mut count: u64 = 0;
+    let mut pending: std::collections::VecDeque<PendingPlan> = std::collections::VecDeque::new();
     tracing::info!("waiting for /instruction");
     while !shutdown.requested() {
         let mut idle = true;
@@ -316,25 +332,59 @@ fn main() -> Result<()> {
                         planner.name(),
                         &plan,
                     );
-                    if let Err(e) = subgoals_pub.publish(msg) {
-                        publish_status(status(
-                            &node,
-                            &task_id,
-                            apm::TaskStatus::FAILED,
-                            total,
-                            format!("cannot publish /subgoals: {e:?}"),
-                        ));
-                        continue;
-                    }
-                    // Still PLANNING with the count: rl_planner reports EXECUTING from here.
+                    // /subgoals is volatile: a plan published before rl_planner is matched
+                    // would be lost, so it waits (without blocking the loop) for one.
+                    let wait = Duration::from_secs_f64(node.param::<f64>("executor_wait")?);
+                    pending.push_back(PendingPlan {
+                        deadline: Instant::now() + wait,
+                        msg,
+                        task_id,
+                        total,
+                        by,
+                    });
+                }
+            }
+        }
+        if !pending.is_empty() {
+            idle = false;
+            let matched = node.matched_subscriptions(&subgoals_pub) > 0;
+            while let Some(p) = pending.front() {
+                if !matched && Instant::now() < p.deadline {
+                    break;
+                }
+                let p = pending.pop_front().expect("front exists");
+                if !matched {
                     publish_status(status(
                         &node,
-                        &task_id,
-                        apm::TaskStatus::PLANNING,
-                        total,
-                        format!("planned {total} sub-goals with {by}; handed to execution"),
+                        &p.task_id,
+                        apm::TaskStatus::FAILED,
+                        p.total,
+                        "no executor (rl_planner) is subscribed to /subgoals: nothing was executed"
+                            .into(),
                     ));
+                    continue;
                 }
+                if let Err(e) = subgoals_pub.publish(p.msg) {
+                    publish_status(status(
+                        &node,
+                        &p.task_id,
+                        apm::TaskStatus::FAILED,
+                        p.total,
+                        format!("cannot publish /subgoals: {e:?}"),
+                    ));
+                    continue;
+                }
+                // Still PLANNING with the count: rl_planner reports EXECUTING from here.
+                publish_status(status(
+                    &node,
+                    &p.task_id,
+                    apm::TaskStatus::PLANNING,
+                    p.total,
+                    format!(
+                        "planned {} sub-goals with {}; handed to execution",
+                        p.total, p.by
+                    ),
+                ));
             }
         }
         if idle {
