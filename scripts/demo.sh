@@ -21,7 +21,8 @@ launcher=$!
 trap 'kill -INT "$launcher" 2>/dev/null || true; wait "$launcher" 2>/dev/null || true' EXIT
 echo "graph started: sim_node, rl_planner, task_planner (node logs in $log)"
 status=0
-target/debug/instruct "$instruction" --timeout 120 || status=$?
+mkdir -p runs/demo
+target/debug/instruct "$instruction" --timeout 120 --path-png runs/demo/tool_path.png || status=$?
 if ! kill -0 "$launcher" 2>/dev/null; then
   echo "the graph stopped early; see $log" >&2
   status=3

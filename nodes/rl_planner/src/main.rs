@@ -277,8 +277,12 @@ fn main() -> Result<()> {
 
     let mut next = Instant::now();
     while !shutdown.requested() {
-        while let Ok(change) = changes.try_recv() {
-            let _ = change;
+        // Any accepted change: re-read the live-tunable parameters once.
+        let mut changed = false;
+        while changes.try_recv().is_ok() {
+            changed = true;
+        }
+        if changed {
             config.precision_radius = node.param("precision_radius")?;
             config.move_timeout = node.param("move_timeout")?;
             config.feedback_timeout = node.param("feedback_timeout")?;

@@ -3,12 +3,61 @@
 //! CANCELLED, 2 on a timeout or when no planner is listening.
 //!
 //!   instruct "pick up the red block and put it in the blue bin" [--timeout 120] [--json]
+//!            [--path-png run.png]
+//!
+//! With --path-png it also records the tool's path (forward kinematics of /joint_states on
+//! the URDF from /robot_description) and draws it over the scene.
 
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
-use arm_planner_msgs::{arm_planner_msgs as apm, std_msgs};
+use arm_planner_msgs::{arm_planner_msgs as apm, sensor_msgs, std_msgs};
 use arm_planner_runtime::{qos, NodeConfig, RosArgs, RosNode};
+
+mod path_plot;
+
+/// Turns /joint_states into TCP positions with the executor's own URDF.
+struct TcpTracker {
+    kinematics: Option<(sim_node::ArmKinematics, [String; sim_node::ARM_DOF])>,
+    samples: Vec<path_plot::PathSample>,
+}
+
+impl TcpTracker {
+    fn on_description(&mut self, urdf: &str) {
+        match sim_node::RobotModel::from_urdf_str(
+            urdf,
+            "/robot_description",
+            sim_node::BASE_LINK,
+            sim_node::TCP_LINK,
+        ) {
+            Ok(model) => {
+                let names = std::array::from_fn(|i| model.arm_joint(i).name.clone());
+                self.kinematics = Some((sim_node::ArmKinematics::new(&model), names));
+            }
+            Err(e) => eprintln!("/robot_description: {e}; no path will be drawn"),
+        }
+    }
+
+    fn on_joints(&mut self, msg: &sensor_msgs::JointState, t: f64) {
+        let Some((kin, names)) = &self.kinematics else {
+            return;
+        };
+        let mut q = [0.0; sim_node::ARM_DOF];
+        for (i, n) in names.iter().enumerate() {
+            match msg
+                .name
+                .iter()
+                .position(|m| m == n)
+                .and_then(|k| msg.position.get(k))
+            {
+                Some(v) if v.is_finite() => q[i] = *v,
+                _ => return,
+            }
+        }
+        let p = kin.tcp_position(&q);
+        self.samples.push((t, [p.x, p.y, p.z]));
+    }
+}
 
 fn stamp_seconds(t: &arm_planner_msgs::builtin_interfaces::Time) -> f64 {
     t.sec as f64 + t.nanosec as f64 * 1e-9
@@ -57,6 +106,7 @@ fn main() -> Result<()> {
     let mut words = Vec::new();
     let mut timeout = 120.0;
     let mut json = false;
+    let mut path_png: Option<String> = None;
     let mut ros: Vec<String> = vec!["instruct".into()];
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -68,6 +118,12 @@ fn main() -> Result<()> {
                     .ok_or_else(|| anyhow::anyhow!("--timeout needs seconds"))?
             }
             "--json" => json = true,
+            "--path-png" => {
+                path_png = Some(
+                    it.next()
+                        .ok_or_else(|| anyhow::anyhow!("--path-png needs a file"))?,
+                )
+            }
             "--ros-args" => {
                 ros.push(a);
                 ros.extend(it.by_ref());
@@ -84,6 +140,14 @@ fn main() -> Result<()> {
     let mut node = RosNode::start(NodeConfig::new("instruct", vec![], args)?)?;
     let status_sub = node.subscription::<apm::TaskStatus>("task_status", qos::task_status())?;
     let scene_sub = node.subscription::<apm::Scene>("scene", qos::scene())?;
+    let description_sub =
+        node.subscription::<std_msgs::String>("robot_description", qos::robot_description())?;
+    let joint_sub =
+        node.subscription::<sensor_msgs::JointState>("joint_states", qos::joint_states())?;
+    let mut tracker = TcpTracker {
+        kinematics: None,
+        samples: Vec::new(),
+    };
     let mut scene: Option<apm::Scene> = None;
     let publisher = node.publisher::<std_msgs::String>("instruction", qos::instruction())?;
     node.spawn_background()?;
@@ -115,6 +179,7 @@ fn main() -> Result<()> {
     publisher
         .publish(std_msgs::String { data: text.clone() })
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let sent = Instant::now();
     println!("instruction: {text}");
     let mut task_id: Option<String> = None;
     let deadline = Instant::now() + Duration::from_secs_f64(timeout);
@@ -145,6 +210,16 @@ fn main() -> Result<()> {
         }
         while let Ok(Some((s, _))) = scene_sub.take() {
             scene = Some(s);
+        }
+        while let Ok(Some((d, _))) = description_sub.take() {
+            if path_png.is_some() {
+                tracker.on_description(&d.data);
+            }
+        }
+        while let Ok(Some((j, _))) = joint_sub.take() {
+            if path_png.is_some() {
+                tracker.on_joints(&j, sent.elapsed().as_secs_f64());
+            }
         }
         while let Ok(Some((st, _))) = status_sub.take() {
             if stamp_seconds(&st.header.stamp) < sent_at {
@@ -188,6 +263,20 @@ fn main() -> Result<()> {
                     std::thread::sleep(Duration::from_millis(20));
                 }
                 let places = scene.as_ref().map(block_places).unwrap_or_default();
+                if let Some(file) = &path_png {
+                    match path_plot::draw(
+                        std::path::Path::new(file),
+                        &text,
+                        &tracker.samples,
+                        scene.as_ref(),
+                    ) {
+                        Ok(()) => println!(
+                            "tool path drawn in {file} ({} samples)",
+                            tracker.samples.len()
+                        ),
+                        Err(e) => eprintln!("tool path not drawn: {e}"),
+                    }
+                }
                 for (id, p, bin) in &places {
                     let place = bin
                         .as_ref()
