@@ -22,7 +22,13 @@ trap 'kill -INT "$launcher" 2>/dev/null || true; wait "$launcher" 2>/dev/null ||
 echo "graph started: sim_node, rl_planner, task_planner (node logs in $log)"
 status=0
 mkdir -p runs/demo
+# A recording of the run (MCAP, ROS 2 CDR) for Foxglove or `ros2 bag`.
+target/debug/record runs/demo/run.mcap >"$log.record" 2>&1 &
+recorder=$!
 target/debug/instruct "$instruction" --timeout 120 --path-png runs/demo/tool_path.png || status=$?
+kill -INT "$recorder" 2>/dev/null || true
+wait "$recorder" 2>/dev/null || true
+tail -n 1 "$log.record"
 if ! kill -0 "$launcher" 2>/dev/null; then
   echo "the graph stopped early; see $log" >&2
   status=3

@@ -4,7 +4,7 @@
 //!
 //!   cargo bench -p rl_planner --bench training --profile dev
 //!
-//! Environment: BENCH_SEEDS (default "1"), BENCH_MAX_STEPS (default: the config's budget),
+//! Environment: BENCH_CONFIG (default params/training/reach.yaml), BENCH_SEEDS (default "1"), BENCH_MAX_STEPS (default: the config's budget),
 //! BENCH_BASELINE=0 skips the baseline, BASELINE_ARGS adds to `run.sh train`,
 //! BASELINE_DIR (default ../shared/baselines/sb3_pybullet from the repository).
 
@@ -35,7 +35,9 @@ fn main() {
                 .expect("BENCH_SEEDS: comma-separated integers")
         })
         .collect();
-    let config_path = repo().join("params/training/reach.yaml");
+    let config_path = std::env::var("BENCH_CONFIG")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| repo().join("params/training/reach.yaml"));
     let base = TrainingConfig::from_yaml_file(&config_path).expect("reach config");
     // The config's budget also sets the learning-rate schedule: keep it unless asked.
     let max_steps: u64 = std::env::var("BENCH_MAX_STEPS")

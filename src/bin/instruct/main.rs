@@ -172,8 +172,9 @@ fn main() -> Result<()> {
         std::thread::sleep(Duration::from_millis(50));
     }
     let plan_sub = node.subscription::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
-    // Let discovery settle: this reader (for printing the plan) and rl_planner's are matched.
-    std::thread::sleep(Duration::from_millis(500));
+    // Let discovery settle: a recorder or monitor on these topics can be matched before
+    // task_planner and rl_planner are, and a volatile message sent then is lost to them.
+    std::thread::sleep(Duration::from_millis(1000));
     // Statuses are latched (transient local): skip those from before this instruction.
     let sent_at = stamp_seconds(&node.now()) - 0.5;
     publisher
@@ -184,7 +185,17 @@ fn main() -> Result<()> {
     let mut task_id: Option<String> = None;
     let deadline = Instant::now() + Duration::from_secs_f64(timeout);
     let mut last_line = String::new();
+    // Safety net for the same race: no PLANNING for this instruction within 3 s means
+    // task_planner did not receive it (it answers at once), so it is sent once more.
+    let mut resent = false;
     while Instant::now() < deadline {
+        if task_id.is_none() && !resent && sent.elapsed() > Duration::from_secs(3) {
+            resent = true;
+            eprintln!("no PLANNING status for the instruction after 3 s: sending it again");
+            publisher
+                .publish(std_msgs::String { data: text.clone() })
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
         while let Ok(Some((plan, _))) = plan_sub.take() {
             if task_id.as_deref() == Some(plan.task_id.as_str()) {
                 println!(
