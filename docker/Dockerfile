@@ -16,14 +16,14 @@ WORKDIR /opt/arm_planner
 COPY . .
 # The project's own set-up (venv, lean CPU libtorch, arm_planner_msgs for rclpy), then
 # every binary.
-RUN bash scripts/setup.sh \
+RUN ARM_PLANNER_SKIP_FUZZ=1 bash scripts/setup.sh \
     && cargo build --release --locked --workspace --bins \
     && mkdir -p /opt/arm_planner/bin \
     && find target/release -maxdepth 1 -type f -executable -exec cp {} /opt/arm_planner/bin/ \;
 
 FROM debian:bookworm-slim AS run
 RUN apt-get update \
-    && apt-get install -y --no-install-recommends python3=3.11.2-1+b1 libgomp1=12.2.0-14+deb12u1 ca-certificates=20230311+deb12u1 fonts-dejavu-core=2.37-6 \
+    && apt-get install -y --no-install-recommends python3=3.11.2-1+b1 libgomp1=12.2.0-14+deb12u1 libssl3=3.0.19-1~deb12u2 ca-certificates=20230311+deb12u1 fonts-dejavu-core=2.37-6 \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /opt/arm_planner
 COPY --from=build /opt/arm_planner/bin /opt/arm_planner/bin

@@ -7,6 +7,8 @@ rl_planner:
     move_timeout: 10.0
     feedback_timeout: 0.2
     gripper_timeout: 3.0
+    # /task_status is repeated this often while a task runs (task_planner watches for it).
+    status_period: 0.5
     default_tolerance: 0.01
     max_subgoals: 64
     workspace_min: [0.15, -0.5, 0.02]

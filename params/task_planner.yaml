@@ -12,6 +12,7 @@ task_planner:
   ros__parameters:
     planner: auto
     executor_wait: 5.0      # s a plan waits for rl_planner on /subgoals before the task fails
+    execution_silence_timeout: 2.0  # s without word from rl_planner on a handed-over task before it fails
     queue_size: 8
     max_instruction_length: 500
     scene_timeout: 5.0

@@ -9,6 +9,7 @@
 #   ARM_PLANNER_VENV    venv folder (default: <repo>/.venv)
 #   ARM_PLANNER_TORCH   "lean" (default: CPU libtorch, ~1.2 GB) or "full" (pip's torch with CUDA)
 #   ARM_PLANNER_PYTHON  interpreter used to create the venv (default: python3, must be 3.11)
+#   ARM_PLANNER_SKIP_FUZZ=1  do not install cargo-fuzz (only scripts/fuzz.sh needs it)
 set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
@@ -21,7 +22,9 @@ stamps=$venv/.arm_planner_stamps
 TORCH_VERSION=2.13.0
 CUDA_RUNTIME_VERSION=13.0.96
 CUDA_CUPTI_VERSION=13.0.85
-APT_PACKAGES=(cmake=3.25.1-1)
+# cmake: the colcon build of arm_planner_msgs; libssl-dev, pkg-config: rustdds' DDS Security
+# (openssl-sys); openssl: scripts/keystore.sh.
+APT_PACKAGES=(cmake=3.25.1-1 libssl-dev=3.0.19-1~deb12u2 pkg-config=1.8.1-1 openssl=3.0.19-1~deb12u2)
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 
@@ -102,6 +105,15 @@ if ! stamp_ok tools "$tools_hash"; then
   # --no-deps: the file pins every package (and pip would otherwise re-judge the lean torch).
   "$venv/bin/pip" install -q --progress-bar off --disable-pip-version-check --no-deps -r "$repo/scripts/requirements-tools.txt"
   stamp_set tools "$tools_hash"
+fi
+
+# --- cargo-fuzz, for scripts/fuzz.sh ------------------------------------------------------
+# (ARM_PLANNER_SKIP_FUZZ=1 skips it where nothing is fuzzed, e.g. the Docker image.)
+CARGO_FUZZ_VERSION=0.13.1
+if [ "${ARM_PLANNER_SKIP_FUZZ:-0}" != 1 ] \
+  && [ "$(cargo fuzz --version 2>/dev/null)" != "cargo-fuzz $CARGO_FUZZ_VERSION" ]; then
+  log "installing cargo-fuzz $CARGO_FUZZ_VERSION (a few minutes)"
+  cargo install -q cargo-fuzz --version "$CARGO_FUZZ_VERSION" --locked
 fi
 
 # --- arm_planner_msgs for rclpy ---------------------------------------------------------

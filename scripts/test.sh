@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The test command (README, .ci/run): set-up if needed, then every test of the workspace,
-# the rclpy interop tests over real DDS included.
+# the rclpy interop tests over real DDS included, then every fuzz target for 20 s.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
@@ -11,3 +11,8 @@ start=$(date +%s)
 cargo build --workspace --all-targets --locked
 echo "[test] build: $(( $(date +%s) - start )) s" >&2
 cargo test --workspace --locked "$@"
+# The fuzz targets, briefly (the long runs: scripts/fuzz.sh 600). Skipped when only some
+# tests were asked for.
+if [ $# -eq 0 ]; then
+  bash scripts/fuzz.sh "${ARM_PLANNER_FUZZ_SECONDS:-20}"
+fi

@@ -8,7 +8,8 @@
 //!   pure RL (the whole-task policy) runs in [`runner`] through rl_planner's `run_pick_place`;
 //! - [`bounds`]: the straight-line and time-optimal lower bounds of a scene;
 //! - [`runner`]: the experiment loop and the common verdict;
-//! - [`report`] and [`figures`]: the table (beside the paper's), JSON and PNGs.
+//! - [`report`] and [`figures`]: the table (beside the paper's), JSON and PNGs;
+//! - [`soak`]: the bookkeeping of the `soak` binary (many tasks on the running graph).
 
 pub mod bounds;
 pub mod figures;
@@ -16,6 +17,7 @@ pub mod methods;
 pub mod report;
 pub mod runner;
 pub mod scenario;
+pub mod soak;
 pub mod trial;
 
 pub use runner::{run, ExperimentConfig, ExperimentRun, Method, TrialResult};

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod graph;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -23,12 +25,17 @@ pub fn domain(offset: u16) -> u16 {
     (base + offset) % 200 + 1
 }
 
-/// Environment of a process taking part in a test: its domain, loopback-only discovery.
+/// Environment of a process taking part in a test: its domain, loopback-only discovery, no
+/// DDS security unless the test adds it afterwards (tests/security.rs).
 pub fn ros_env(cmd: &mut Command, domain: u16) -> &mut Command {
     cmd.env("ROS_DOMAIN_ID", domain.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .env("ROS_DISTRO", "jazzy")
         .env_remove("ROS_LOCALHOST_ONLY")
+        .env_remove("ROS_SECURITY_ENABLE")
+        .env_remove("ROS_SECURITY_STRATEGY")
+        .env_remove("ROS_SECURITY_KEYSTORE")
+        .env_remove("ROS_SECURITY_ENCLAVE_OVERRIDE")
 }
 
 /// A command that runs `python3 <script> <args>` inside the project's venv with
@@ -59,9 +66,13 @@ pub struct Proc {
 
 impl Proc {
     pub fn spawn(name: &str, mut cmd: Command) -> Proc {
-        cmd.stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .stdin(Stdio::null());
+        cmd.stdin(Stdio::null());
+        Self::spawn_keeping_stdin(name, cmd)
+    }
+
+    /// As [`Proc::spawn`], with stdin left as `cmd` has it (e.g. piped, taken by the caller).
+    pub fn spawn_keeping_stdin(name: &str, mut cmd: Command) -> Proc {
+        cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
         let mut child = cmd
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
@@ -108,6 +119,17 @@ impl Proc {
         }
     }
 
+    /// The next stdout line, or None after `timeout` or once the process closed stdout.
+    pub fn next_line(&self, timeout: Duration) -> Option<String> {
+        self.lines.recv_timeout(timeout).ok()
+    }
+
+    /// SIGKILL (no chance to clean up, as a crash) and reap.
+    pub fn kill9(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
     /// SIGTERM and wait; the exit status if it stopped within `timeout`.
     pub fn terminate(&mut self, timeout: Duration) -> Option<ExitStatus> {
         signal(self.child.id(), "TERM");
@@ -133,7 +155,7 @@ impl Drop for Proc {
     }
 }
 
-fn signal(pid: u32, sig: &str) {
+pub fn signal(pid: u32, sig: &str) {
     let _ = Command::new("kill")
         .arg(format!("-{sig}"))
         .arg(pid.to_string())

@@ -67,6 +67,14 @@ fn specs() -> Vec<ParamSpec> {
         )
         .range(0.1, 60.0),
         ParamSpec::new(
+            "status_period",
+            0.5,
+            "While a task runs, /task_status is repeated at least this often, so a supervisor \
+             (task_planner) can tell a long move from a dead executor (s)",
+        )
+        .read_only()
+        .range(0.05, 10.0),
+        ParamSpec::new(
             "default_tolerance",
             0.01,
             "Success radius of a move_cart that gives none (m)",
@@ -237,6 +245,8 @@ fn main() -> Result<()> {
     let start = Instant::now();
     let clock = || start.elapsed().as_secs_f64();
     let mut bad_states = 0u64;
+    let status_period: f64 = node.param("status_period")?;
+    let last_status = std::cell::Cell::new(f64::NEG_INFINITY);
     tracing::info!(
         "executing sub-goals with {policy_path} at {:.0} Hz",
         1.0 / period.as_secs_f64()
@@ -272,6 +282,7 @@ fn main() -> Result<()> {
             if let Err(e) = status_pub.publish(msg) {
                 tracing::warn!("/task_status: {e:?}");
             }
+            last_status.set(clock());
         }
     };
 
@@ -332,7 +343,10 @@ fn main() -> Result<()> {
                 }
             }
         }
-        let tick = executor.tick(clock());
+        let mut tick = executor.tick(clock());
+        if tick.events.is_empty() && clock() - last_status.get() >= status_period {
+            tick.events.extend(executor.progress(clock()));
+        }
         publish(tick);
         let late = Instant::now().saturating_duration_since(next);
         if late > period * 3 {

@@ -5,6 +5,7 @@
 //! [`Shutdown::wait`] resolves. The node's logic lives in its library, not here.
 
 pub mod context;
+pub mod dds_health;
 pub mod logging;
 pub mod names;
 pub mod node;
@@ -14,7 +15,9 @@ pub mod qos;
 pub mod ros_args;
 pub mod shutdown;
 
-pub use context::{ContextError, DiscoveryConfig, DiscoveryRange};
+pub use context::{
+    ContextError, DiscoveryConfig, DiscoveryRange, SecurityConfig, SecurityStrategy, ENCLAVE_FILES,
+};
 pub use names::NameResolver;
 pub use node::{header, stamp_from_nanos, NodeConfig, NodeError, RosNode};
 pub use parameter_services::ParameterChange;

@@ -11,7 +11,7 @@ use ros2_client::{
 use roslibrust::RosMessageType;
 use serde::{de::DeserializeOwned, Serialize};
 
-use crate::context::{ContextError, DiscoveryConfig};
+use crate::context::{ContextError, DiscoveryConfig, SecurityConfig};
 use crate::logging;
 use crate::names::NameResolver;
 use crate::parameter_services::{ParameterChange, ParameterServices, ServiceError};
@@ -98,6 +98,13 @@ pub struct RosNode {
     shutdown: Shutdown,
 }
 
+impl Drop for RosNode {
+    fn drop(&mut self) {
+        // Its DDS threads end now, on purpose.
+        crate::dds_health::mark_stopping();
+    }
+}
+
 impl RosNode {
     /// Parse this process's command line and start the node. Logging is set up first,
     /// so every later error is reported the usual way.
@@ -110,7 +117,8 @@ impl RosNode {
 
     pub fn start(config: NodeConfig) -> Result<Self, NodeError> {
         let shutdown = Shutdown::install()?;
-        let context = DiscoveryConfig::from_env()?.create_context()?;
+        let security = SecurityConfig::from_env()?;
+        let context = DiscoveryConfig::from_env()?.create_context(security.as_ref())?;
         let use_sim_time = config.params.get::<bool>(USE_SIM_TIME)?;
         let rosout = config.args.rosout_logs.unwrap_or(true);
         let node_name =
@@ -149,6 +157,7 @@ impl RosNode {
             config.fully_qualified_name(),
             context.domain_id()
         );
+        crate::dds_health::watch(config.fully_qualified_name());
         Ok(RosNode {
             node,
             context,

@@ -408,12 +408,20 @@ impl ParameterSet {
             let pattern = key
                 .as_str()
                 .ok_or_else(|| file_err("node names must be strings".into()))?;
+            // Checked for every section, this node's or not: a file of the wrong shape (a
+            // flat list of parameters, say) would otherwise be silently ignored.
+            let params = section
+                .get("ros__parameters")
+                .filter(|p| p.is_mapping())
+                .ok_or_else(|| {
+                    file_err(format!(
+                        "section '{pattern}' is not a mapping with ros__parameters (the layout is \
+                         <node>: {{ros__parameters: {{name: value}}}})"
+                    ))
+                })?;
             let Some(exact) = node_pattern_matches(pattern, node_fqn) else {
                 continue;
             };
-            let params = section
-                .get("ros__parameters")
-                .ok_or_else(|| file_err(format!("section '{pattern}' has no ros__parameters")))?;
             let mut flat = Vec::new();
             flatten("", params, &mut flat)
                 .map_err(|reason| file_err(format!("section '{pattern}': {reason}")))?;
@@ -519,14 +527,21 @@ fn check_value(
             });
         }
     }
-    if let ParamValue::Double(x) = value {
-        if !x.is_finite() {
-            return Err(ParamError::BadValue {
-                origin: origin.to_string(),
-                key: spec.name.clone(),
-                reason: format!("{x} is not finite"),
-            });
-        }
+    // A NaN limit makes every comparison with it false: refuse it in arrays too.
+    let non_finite = match &value {
+        ParamValue::Double(x) => (!x.is_finite()).then(|| format!("{x} is not finite")),
+        ParamValue::DoubleArray(xs) => xs
+            .iter()
+            .position(|x| !x.is_finite())
+            .map(|i| format!("element {i} ({}) is not finite", xs[i])),
+        _ => None,
+    };
+    if let Some(reason) = non_finite {
+        return Err(ParamError::BadValue {
+            origin: origin.to_string(),
+            key: spec.name.clone(),
+            reason,
+        });
     }
     Ok(value)
 }
@@ -628,6 +643,44 @@ mod tests {
         assert!(msg.contains("params/sim.yaml"), "{msg}");
         assert!(msg.contains("control_rate"), "{msg}");
         assert!(msg.contains("expects double"), "{msg}");
+    }
+
+    /// Found writing the fuzz target's property (fuzz/src/lib.rs, params_file): only plain
+    /// doubles were checked for NaN, so `[.nan, 0, 0]` passed as a workspace corner.
+    #[test]
+    fn a_nan_in_a_double_array_parameter_is_refused() {
+        let mut p = ParameterSet::declare(vec![ParamSpec::new("corner", vec![0.1, 0.2, 0.3], "m")])
+            .unwrap();
+        for bad in ["[.nan, 0.0, 0.1]", "[0.0, .inf, 0.1]", "[0.0, 0.1, -.inf]"] {
+            let yaml = format!("n:\n  ros__parameters:\n    corner: {bad}\n");
+            let err = p.apply_yaml("/n", &yaml, "f.yaml").unwrap_err().to_string();
+            assert!(
+                err.contains("corner") && err.contains("not finite"),
+                "{bad}: {err}"
+            );
+        }
+        assert_eq!(p.get::<Vec<f64>>("corner").unwrap(), vec![0.1, 0.2, 0.3]);
+    }
+
+    /// Found by the bad-input test: a file without node sections was accepted (its keys
+    /// read as node names that match nothing), so none of its values took effect.
+    #[test]
+    fn a_parameter_file_without_node_sections_is_refused() {
+        let mut p = set();
+        for bad in [
+            "control_rate: 5.0\n",
+            "other_node: 3\n",
+            "n:\n  ros__parameters: 7\n",
+        ] {
+            let err = p
+                .apply_yaml("/sim_node", bad, "flat.yaml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("flat.yaml") && err.contains("ros__parameters"),
+                "{bad}: {err}"
+            );
+        }
     }
 
     #[test]

@@ -17,6 +17,7 @@ impl Shutdown {
             .name("signals".into())
             .spawn(move || {
                 for sig in signals.forever() {
+                    crate::dds_health::mark_stopping();
                     if tx.try_send(sig).is_err() {
                         // Nobody is listening any more, or a second signal while stopping.
                         std::process::exit(130);

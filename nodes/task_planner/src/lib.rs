@@ -9,6 +9,7 @@
 //! - [`llm_client`]: a blocking OpenAI-compatible chat-completions client (DeepSeek by default);
 //! - [`llm_planner`]: prompt, ask, parse, validate, and a bounded repair loop;
 //! - [`backend`]: the node's choice of planner (`auto`, `offline`, `llm`) and offline fallback;
+//! - [`supervision`]: watching the tasks handed to the executor until it finishes them;
 //! - [`ros`]: conversions to and from `arm_planner_msgs`.
 
 pub mod backend;
@@ -20,6 +21,7 @@ pub mod prompt;
 pub mod ros;
 pub mod safety;
 pub mod scene_view;
+pub mod supervision;
 
 pub use backend::{
     Backend, BackendKind, LlmSettings, PlanFailure, Planned, PlannerChoice, UnknownPlanner,
@@ -31,3 +33,4 @@ pub use plan::{parse_llm_plan, ActionType, Plan, PlanParseError, Subgoal};
 pub use prompt::{ChatMessage, FewShotExample, PromptError, PromptTemplates, Role};
 pub use safety::{validate, PlanViolation, SafetyLimits};
 pub use scene_view::{ObjectKind, SceneError, SceneObjectView, SceneView};
+pub use supervision::{ExecutionSupervisor, SilentExecutor};

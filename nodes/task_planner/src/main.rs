@@ -15,8 +15,8 @@ use arm_planner_msgs::{arm_planner_msgs as apm, std_msgs};
 use arm_planner_runtime::{header, qos, ParamSpec, RosNode};
 use task_planner::ros::{scene_view, subgoal_array};
 use task_planner::{
-    Backend, BackendKind, LlmConfig, LlmSettings, Plan, PlannerChoice, PromptTemplates,
-    SafetyLimits, SceneView, API_KEY_ENV, DEFAULT_MAX_REPAIRS,
+    Backend, BackendKind, ExecutionSupervisor, LlmConfig, LlmSettings, Plan, PlannerChoice,
+    PromptTemplates, SafetyLimits, SceneView, API_KEY_ENV, DEFAULT_MAX_REPAIRS,
 };
 
 /// A plan waiting for an executor to be matched on /subgoals.
@@ -98,6 +98,14 @@ fn specs() -> Vec<ParamSpec> {
             "How long a finished plan waits for an executor (rl_planner) subscribed to /subgoals before the task fails (s)",
         )
         .range(0.0, 120.0),
+        ParamSpec::new(
+            "execution_silence_timeout",
+            2.0,
+            "A task handed to the executor fails when the executor says nothing about it for \
+             this long (rl_planner repeats its status every status_period) (s)",
+        )
+        .read_only()
+        .range(0.1, 600.0),
         ParamSpec::new(
             "queue_size",
             8i64,
@@ -187,6 +195,7 @@ fn main() -> Result<()> {
 
     let instruction_sub =
         node.subscription::<std_msgs::String>("instruction", qos::instruction())?;
+    let status_sub = node.subscription::<apm::TaskStatus>("task_status", qos::task_status())?;
     let scene_sub = node.subscription::<apm::Scene>("scene", qos::scene())?;
     let subgoals_pub = node.publisher::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
     let status_pub = node.publisher::<apm::TaskStatus>("task_status", qos::task_status())?;
@@ -262,6 +271,11 @@ fn main() -> Result<()> {
         .map(|d| d.as_secs())
         .unwrap_or(0);
     let mut count: u64 = 0;
+    // Accepted and not yet planned (queued or on the worker): failed if the node stops.
+    let mut planning: std::collections::BTreeSet<String> = std::collections::BTreeSet::new();
+    let mut supervisor = ExecutionSupervisor::new(Duration::from_secs_f64(
+        node.param("execution_silence_timeout")?,
+    ));
     let mut pending: std::collections::VecDeque<PendingPlan> = std::collections::VecDeque::new();
     tracing::info!("waiting for /instruction");
     while !shutdown.requested() {
@@ -291,10 +305,12 @@ fn main() -> Result<()> {
                 publish_status(status(&node, &task_id, apm::TaskStatus::FAILED, 0, reason));
                 continue;
             }
+            planning.insert(task_id.clone());
             if let Err(mpsc::TrySendError::Full(job)) = job_tx.try_send(Job {
                 task_id,
                 instruction: text,
             }) {
+                planning.remove(&job.task_id);
                 let reason = format!("planner busy: {queue_size} instructions already waiting");
                 publish_status(status(
                     &node,
@@ -307,6 +323,11 @@ fn main() -> Result<()> {
         }
         while let Ok(outcome) = done_rx.try_recv() {
             idle = false;
+            match &outcome {
+                Outcome::Failed { task_id, .. } | Outcome::Planned { task_id, .. } => {
+                    planning.remove(task_id)
+                }
+            };
             match outcome {
                 Outcome::Failed { task_id, reason } => {
                     publish_status(status(&node, &task_id, apm::TaskStatus::FAILED, 0, reason));
@@ -374,6 +395,7 @@ fn main() -> Result<()> {
                     ));
                     continue;
                 }
+                supervisor.handed(&p.task_id, Instant::now());
                 // Still PLANNING with the count: rl_planner reports EXECUTING from here.
                 publish_status(status(
                     &node,
@@ -387,9 +409,46 @@ fn main() -> Result<()> {
                 ));
             }
         }
+        // Only the executor reports EXECUTING or an end; this node's own statuses about a
+        // handed-over task are PLANNING.
+        while let Ok(Some((st, _))) = status_sub.take() {
+            if st.state != apm::TaskStatus::PLANNING {
+                let finished = st.state >= apm::TaskStatus::SUCCEEDED;
+                supervisor.on_executor_status(&st.task_id, finished, Instant::now());
+            }
+        }
+        for lost in supervisor.silent(Instant::now()) {
+            publish_status(status(
+                &node,
+                &lost.task_id,
+                apm::TaskStatus::FAILED,
+                0,
+                lost.reason(),
+            ));
+        }
         if idle {
             std::thread::sleep(Duration::from_millis(5));
         }
+    }
+    // Nothing of these was executed; say so rather than leave them PLANNING forever.
+    let abandoned: Vec<(String, u32)> = planning
+        .into_iter()
+        .map(|id| (id, 0))
+        .chain(pending.into_iter().map(|p| (p.task_id, p.total)))
+        .collect();
+    for (task_id, total) in &abandoned {
+        publish_status(status(
+            &node,
+            task_id,
+            apm::TaskStatus::FAILED,
+            *total,
+            "task_planner stopped before the plan was handed to execution: nothing was executed"
+                .into(),
+        ));
+    }
+    if !abandoned.is_empty() {
+        // Reliable delivery needs the writer alive a little longer than the publish call.
+        std::thread::sleep(Duration::from_millis(300));
     }
     tracing::info!("task_planner stopping");
     Ok(())

@@ -80,6 +80,12 @@ pub enum InstructionError {
         what: String,
         candidates: Vec<String>,
     },
+    #[error(
+        "\"{}\" is followed by a word that names no block, bin or table; say e.g. \"the {} block\"",
+        colors.join(" "),
+        colors.join(" ")
+    )]
+    UnknownObject { colors: Vec<String> },
     #[error("no destination for the {object}; say where to put it (e.g. \"in the blue bin\")")]
     MissingDestination { object: String },
     #[error("nothing to put into the {destination}; name the block to move")]
@@ -191,6 +197,9 @@ fn english_word(w: &str) -> Tok {
         "far" | "farther" | "farthest" | "further" | "furthest" => Side(Extreme::Far),
         "the" | "a" | "an" | "of" | "it" | "them" | "its" | "please" | "number" | "no" | "num"
         | "this" | "that" | "these" | "those" | "too" | "also" | "respectively" => Filler,
+        // Sizes and materials: every block here is the same, so they change nothing.
+        "big" | "small" | "little" | "large" | "tiny" | "square" | "wooden" | "plastic"
+        | "coloured" | "colored" => Filler,
         _ => match number_word(w) {
             Some(n) => Number(n),
             None => match ordinal_word(w) {
@@ -606,6 +615,8 @@ struct MentionParser<'a> {
     after_mention: bool,
     /// An "and" since the last mention, with no verb in between.
     saw_conj: bool,
+    /// The last word that meant something was a colour ("the red ...").
+    after_color: bool,
 }
 
 impl<'a> MentionParser<'a> {
@@ -668,6 +679,10 @@ impl<'a> MentionParser<'a> {
     }
 
     fn feed(&mut self, t: Tok) -> Result<(), InstructionError> {
+        if t == Tok::Filler {
+            return Ok(());
+        }
+        let after_color = std::mem::replace(&mut self.after_color, matches!(t, Tok::Color(_)));
         match t {
             Tok::Filler => return Ok(()),
             Tok::Color(c) => {
@@ -744,6 +759,13 @@ impl<'a> MentionParser<'a> {
                 return Ok(());
             }
             Tok::LabelMark | Tok::OrdinalMark | Tok::Kuai => return Ok(()),
+            // "the red hammer": a colour, then a word that is no object this planner knows.
+            // Guessing "the red block" would move something the user did not name.
+            Tok::Other if after_color => {
+                return Err(InstructionError::UnknownObject {
+                    colors: self.mods.colors.iter().map(|c| c.to_string()).collect(),
+                })
+            }
             Tok::Other => {
                 self.flush()?;
                 self.saw_conj = false;
@@ -1099,6 +1121,7 @@ impl OfflinePlanner {
             mentions: Vec::new(),
             after_mention: false,
             saw_conj: false,
+            after_color: false,
         };
         for t in lex(text, scene) {
             parser.feed(t)?;

@@ -279,6 +279,27 @@ fn error_cases() {
         InstructionError::NoSuchObject { .. }
     ));
 
+    // Regression (found by the bad-input test over DDS): an unknown object after a colour
+    // was planned as the block of that colour, and the arm moved it.
+    let e = err("put the red hammer in the blue bin");
+    assert_eq!(
+        e,
+        InstructionError::UnknownObject {
+            colors: vec!["red".into()]
+        }
+    );
+    assert!(e.to_string().contains("\"the red block\""), "{e}");
+    assert!(matches!(
+        err("把红色的锤子放到蓝色箱子里"),
+        InstructionError::UnknownObject { .. }
+    ));
+    assert!(OfflinePlanner::default()
+        .plan(
+            "put the big red wooden block in the blue bin",
+            &common::scene()
+        )
+        .is_ok());
+
     let e = err("put the white block in the blue bin");
     match &e {
         InstructionError::Ambiguous { what, candidates } => {

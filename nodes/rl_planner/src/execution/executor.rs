@@ -257,6 +257,20 @@ impl SubgoalExecutor {
         tick
     }
 
+    /// The running task's progress, as the node republishes it while nothing changes: a
+    /// long move is otherwise silent, and a supervisor cannot tell it from a dead executor.
+    pub fn progress(&self, now: f64) -> Option<StatusEvent> {
+        let t = self.task.as_ref()?;
+        let step = t.plan.steps.get(t.index)?;
+        let msg = format!(
+            "sub-goal {}/{}: {} (in progress)",
+            t.index + 1,
+            t.plan.steps.len(),
+            step.describe()
+        );
+        Some(self.executing(msg, now))
+    }
+
     fn executing(&self, message: String, now: f64) -> StatusEvent {
         let t = self.task.as_ref().expect("a task");
         StatusEvent::Executing {

@@ -1,0 +1,211 @@
+//! DDS Security on the running graph (issue 8, item 5): a keystore from scripts/keystore.sh,
+//! the nodes each in its own enclave (authentication, access control, encryption by rustdds'
+//! builtin plugins); a whole pick-and-place runs secured, while a participant without
+//! credentials (rclpy: its Fast DDS wheel has no security at all) can neither read
+//! /joint_states nor move the arm, and an authenticated enclave without the permission
+//! cannot even create a /joint_velocity_cmd writer.
+
+mod support;
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use arm_planner_msgs::{arm_planner_msgs as apm, sensor_msgs};
+use arm_planner_runtime::{qos, NodeConfig, RosArgs, RosNode};
+use serde_json::json;
+use support::graph::{Monitor, AT_REST};
+use support::{bin, domain, repo, ros_env, Proc};
+
+/// The environment of a process in `enclave`.
+fn secured<'a>(cmd: &'a mut Command, keystore: &Path, enclave: &str) -> &'a mut Command {
+    cmd.env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_STRATEGY", "Enforce")
+        .env("ROS_SECURITY_KEYSTORE", keystore)
+        .env("ROS_SECURITY_ENCLAVE_OVERRIDE", enclave)
+}
+
+fn secure_node(name: &str, d: u16, keystore: &Path, extra: &[&str]) -> Proc {
+    let mut cmd = Command::new(bin(name));
+    cmd.arg("--ros-args")
+        .arg("--params-file")
+        .arg(repo().join(format!("params/{name}.yaml")))
+        .args(extra)
+        .env_remove("DEEPSEEK_API_KEY");
+    ros_env(&mut cmd, d);
+    secured(&mut cmd, keystore, &format!("/arm_planner/{name}"));
+    Proc::spawn(name, cmd)
+}
+
+/// A node in this test process, in `enclave` (the environment is read when it starts).
+fn in_process_node(name: &str, d: u16, keystore: &Path, enclave: &str) -> RosNode {
+    std::env::set_var("ROS_DOMAIN_ID", d.to_string());
+    std::env::set_var("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
+    std::env::set_var("ROS_SECURITY_ENABLE", "true");
+    std::env::set_var("ROS_SECURITY_STRATEGY", "Enforce");
+    std::env::set_var("ROS_SECURITY_KEYSTORE", keystore);
+    std::env::set_var("ROS_SECURITY_ENCLAVE_OVERRIDE", enclave);
+    let args = RosArgs::parse([name]).unwrap();
+    let mut node = RosNode::start(NodeConfig::new(name, vec![], args).unwrap())
+        .unwrap_or_else(|e| panic!("{name} in {enclave}: {e}"));
+    node.spawn_background().unwrap();
+    node
+}
+
+fn max_speed(msg: &sensor_msgs::JointState) -> f64 {
+    msg.velocity.iter().take(6).fold(0.0, |m, v| m.max(v.abs()))
+}
+
+#[test]
+fn the_graph_runs_secured_and_a_node_without_credentials_can_neither_read_nor_command() {
+    let d = domain(95);
+    let keystore = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("keystore_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&keystore);
+    let made = Command::new("bash")
+        .arg(repo().join("scripts/keystore.sh"))
+        .arg(&keystore)
+        .output()
+        .expect("keystore.sh runs");
+    assert!(
+        made.status.success(),
+        "keystore.sh failed:\n{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+
+    let _sim = secure_node("sim_node", d, &keystore, &[]);
+    // An observer with read-only permissions sees the arm (authenticated, decrypted)...
+    let mut observer = in_process_node("observer", d, &keystore, "/arm_planner/observer");
+    let states = observer
+        .subscription::<sensor_msgs::JointState>("joint_states", qos::joint_states())
+        .unwrap();
+    let first = Instant::now();
+    let mut seen = 0;
+    while seen < 50 && first.elapsed() < Duration::from_secs(30) {
+        while let Ok(Some(_)) = states.take() {
+            seen += 1;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(seen >= 50, "the observer got {seen} /joint_states in 30 s");
+    // ... but may not command it: access control refuses the writer.
+    let refused = observer
+        .publisher::<apm::JointVelocity>("joint_velocity_cmd", qos::command())
+        .err()
+        .map(|e| e.to_string())
+        .expect("the observer enclave created a /joint_velocity_cmd writer");
+    assert!(refused.contains("not allowed"), "{refused}");
+    eprintln!("observer enclave, /joint_velocity_cmd writer: {refused}");
+
+    // rclpy without credentials: nothing read, and what it commands does not move the arm.
+    let mut outsider = Monitor::start(d);
+    let drive_start = Instant::now();
+    let mut outsider_max = 0.0f64;
+    while drive_start.elapsed() < Duration::from_secs(3) {
+        outsider.send(json!({"joint_velocity": {
+            "name": ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6"],
+            "velocity": [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]}}));
+        while let Ok(Some((s, _))) = states.take() {
+            outsider_max = outsider_max.max(max_speed(&s));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    outsider.record_for(Duration::from_millis(300));
+    let outsider_states = outsider.of_kind("j").count();
+    assert_eq!(
+        outsider_states, 0,
+        "rclpy without credentials read /joint_states"
+    );
+    assert!(
+        outsider_max < AT_REST,
+        "the outsider's commands moved the arm at {outsider_max} rad/s"
+    );
+    drop(outsider);
+
+    // The same command from the executor's enclave does move it (so the above means
+    // something), and the arm's watchdog stops it when the commands stop.
+    let mut commander = in_process_node("commander", d, &keystore, "/arm_planner/rl_planner");
+    let cmd = commander
+        .publisher::<apm::JointVelocity>("joint_velocity_cmd", qos::command())
+        .unwrap();
+    let start = Instant::now();
+    let mut moved = 0.0f64;
+    while start.elapsed() < Duration::from_secs(6) && moved < 0.2 {
+        let _ = cmd.publish(apm::JointVelocity {
+            header: Default::default(),
+            name: (1..=6).map(|i| format!("joint{i}")).collect(),
+            velocity: vec![0.3, 0.0, 0.0, 0.0, 0.0, 0.0],
+        });
+        while let Ok(Some((s, _))) = states.take() {
+            moved = moved.max(max_speed(&s));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        moved > 0.2,
+        "a credentialed command did not move the arm ({moved} rad/s)"
+    );
+    eprintln!("credentialed /joint_velocity_cmd moved joint1 at {moved:.3} rad/s; the outsider's: {outsider_max:.4}");
+
+    // The whole graph, secured: plan, execute, the block in the bin.
+    let _rl = secure_node("rl_planner", d, &keystore, &[]);
+    let _tp = secure_node("task_planner", d, &keystore, &["-p", "planner:=offline"]);
+    let mut instruct = Command::new(bin("instruct"));
+    instruct.args([
+        "put the red block in the blue bin",
+        "--timeout",
+        "120",
+        "--json",
+    ]);
+    ros_env(&mut instruct, d);
+    secured(&mut instruct, &keystore, "/arm_planner/operator");
+    let out = instruct.output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let result: serde_json::Value = stdout
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok())
+        .unwrap_or_else(|| {
+            panic!(
+                "no JSON from instruct:\n{stdout}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        });
+    assert_eq!(result["state"], "SUCCEEDED", "{result}");
+    let red = result["blocks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["id"] == "red_block")
+        .unwrap();
+    assert_eq!(red["bin"], "blue_bin", "{result}");
+    eprintln!(
+        "secured pick-and-place: {} m in {} s",
+        result["path_length"], result["elapsed"]
+    );
+    drop(commander);
+    drop(observer);
+    std::fs::remove_dir_all(&keystore).ok();
+}
+
+#[test]
+fn enforce_without_the_enclave_files_refuses_to_start() {
+    let d = domain(96);
+    let empty = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("empty_keystore_{}", std::process::id()));
+    std::fs::create_dir_all(empty.join("enclaves")).unwrap();
+    let mut cmd = Command::new(bin("sim_node"));
+    ros_env(&mut cmd, d);
+    secured(&mut cmd, &empty, "/arm_planner/sim_node");
+    let out = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "sim_node started without its enclave"
+    );
+    assert!(
+        stderr.contains("Enforce") && stderr.contains("cert.pem"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&empty).ok();
+}
