@@ -46,6 +46,49 @@ fn wait_for_graph(m: &mut Monitor) {
     m.record_for(Duration::from_millis(1500));
 }
 
+/// The task failed on stale joint states within 1 s of `fault`, and rl_planner sent no
+/// motion command after it. When it failed and why.
+fn assert_failed_on_stale_joint_states(
+    m: &mut Monitor,
+    id: &str,
+    end: Option<serde_json::Value>,
+    fault: f64,
+) -> (f64, String) {
+    let end = end.unwrap_or_else(|| panic!("{id}: no end after the fault: {:?}", m.statuses(id)));
+    assert_eq!(end["state"], FAILED, "{end}");
+    let msg = end["msg"].as_str().unwrap().to_string();
+    assert!(msg.contains("joint states stale"), "{msg}");
+    let failed_at = f(&end["t"]);
+    assert!(
+        failed_at - fault < 1.0,
+        "FAILED {:.2} s after the fault",
+        failed_at - fault
+    );
+    m.record_for(Duration::from_secs(1));
+    assert_eq!(
+        m.motion_commands_after(failed_at + 0.05),
+        0,
+        "rl_planner kept commanding an arm it cannot see"
+    );
+    (failed_at, msg)
+}
+
+/// A new sim_node, once it reports, at rest.
+fn restart_sim_at_rest(m: &mut Monitor, d: u16) -> support::Proc {
+    let restarted = now();
+    let sim = node("sim_node", d, &[]);
+    m.wait(Duration::from_secs(30), |e| {
+        e["k"] == "j" && f(&e["t"]) > restarted
+    })
+    .expect("the restarted sim_node publishes no joint states");
+    m.record_for(Duration::from_millis(500));
+    assert!(
+        m.max_speed_after(restarted) < support::graph::AT_REST,
+        "the restarted arm moved by itself"
+    );
+    sim
+}
+
 fn assert_rest_within(m: &Monitor, fault: f64, until: f64, what: &str) -> f64 {
     let delay = m.rest_delay(fault, until).unwrap_or_else(|| {
         let speeds: Vec<String> = m
@@ -155,37 +198,9 @@ fn a_sim_node_restart_fails_the_running_task_cleanly_and_the_next_task_succeeds(
     let (id, _) = start_moving_task(&mut m, TASK);
     let fault = now();
     sim.kill9();
-    let end = m
-        .final_status(&id, Duration::from_secs(5))
-        .unwrap_or_else(|| panic!("{id}: no end after sim_node died: {:?}", m.statuses(&id)));
-    assert_eq!(end["state"], FAILED, "{end}");
-    let msg = end["msg"].as_str().unwrap().to_string();
-    assert!(msg.contains("joint states stale"), "{msg}");
-    let failed_at = f(&end["t"]);
-    assert!(
-        failed_at - fault < 1.0,
-        "FAILED {:.2} s after",
-        failed_at - fault
-    );
-    // rl_planner gives up on the motion: no more motion commands while sim_node is away.
-    m.record_for(Duration::from_secs(1));
-    assert_eq!(
-        m.motion_commands_after(failed_at + 0.05),
-        0,
-        "rl_planner kept commanding a dead arm"
-    );
-
-    let restarted = now();
-    let _sim2 = node("sim_node", d, &[]);
-    m.wait(Duration::from_secs(30), |e| {
-        e["k"] == "j" && f(&e["t"]) > restarted
-    })
-    .expect("the restarted sim_node publishes no joint states");
-    m.record_for(Duration::from_millis(500));
-    assert!(
-        m.max_speed_after(restarted) < support::graph::AT_REST,
-        "the restarted arm moved by itself"
-    );
+    let end = m.final_status(&id, Duration::from_secs(5));
+    let (failed_at, msg) = assert_failed_on_stale_joint_states(&mut m, &id, end, fault);
+    let _sim2 = restart_sim_at_rest(&mut m, d);
     let text = "put the green block in the red bin";
     let sent = m.instruct(text);
     let id2 = m.task_for(text, sent - 1.0, Duration::from_secs(30));
@@ -217,22 +232,7 @@ fn a_stall_of_joint_states_stops_the_task_and_the_arm() {
     ));
     let resumed = now();
     signal(pid, "CONT");
-    let end = end.unwrap_or_else(|| panic!("{id}: no end during the stall: {:?}", m.statuses(&id)));
-    assert_eq!(end["state"], FAILED, "{end}");
-    let msg = end["msg"].as_str().unwrap();
-    assert!(msg.contains("joint states stale"), "{msg}");
-    let failed_at = f(&end["t"]);
-    assert!(
-        failed_at - stalled < 1.0,
-        "FAILED {:.2} s into the stall",
-        failed_at - stalled
-    );
-    m.record_for(Duration::from_secs(2));
-    assert_eq!(
-        m.motion_commands_after(failed_at + 0.05),
-        0,
-        "rl_planner kept commanding after the stall"
-    );
+    let (failed_at, msg) = assert_failed_on_stale_joint_states(&mut m, &id, end, stalled);
     // After SIGCONT, rustdds 0.15.1 may have ended its threads (poll() saw EINTR): then the
     // node must not linger deaf to the graph but exit (runtime's dds_health), and a
     // restarted one takes over at rest. Otherwise the arm must be at rest at once.
@@ -250,14 +250,7 @@ fn a_stall_of_joint_states_stops_the_task_and_the_arm() {
                 Some(arm_planner_runtime::dds_health::EXIT_DDS_LOST),
                 "sim_node ended otherwise after the stall: {status:?}"
             );
-            let restarted = now();
-            let _sim2 = node("sim_node", d, &[]);
-            m.wait(Duration::from_secs(30), |e| {
-                e["k"] == "j" && f(&e["t"]) > restarted
-            })
-            .expect("no joint states from the restarted sim_node");
-            m.record_for(Duration::from_millis(500));
-            assert!(m.max_speed_after(restarted) < support::graph::AT_REST);
+            let _sim2 = restart_sim_at_rest(&mut m, d);
             eprintln!(
                 "stall: FAILED {:.2} s into it ({msg}); sim_node's DDS died on SIGCONT, it exited \
                  with code 70, a restarted one is at rest",

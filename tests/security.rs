@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use arm_planner_msgs::{arm_planner_msgs as apm, sensor_msgs};
 use arm_planner_runtime::{qos, NodeConfig, RosArgs, RosNode};
 use serde_json::json;
-use support::graph::{Monitor, AT_REST};
+use support::graph::{node_command, Monitor, AT_REST};
 use support::{bin, domain, repo, ros_env, Proc};
 
 /// The environment of a process in `enclave`.
@@ -26,13 +26,7 @@ fn secured<'a>(cmd: &'a mut Command, keystore: &Path, enclave: &str) -> &'a mut 
 }
 
 fn secure_node(name: &str, d: u16, keystore: &Path, extra: &[&str]) -> Proc {
-    let mut cmd = Command::new(bin(name));
-    cmd.arg("--ros-args")
-        .arg("--params-file")
-        .arg(repo().join(format!("params/{name}.yaml")))
-        .args(extra)
-        .env_remove("DEEPSEEK_API_KEY");
-    ros_env(&mut cmd, d);
+    let mut cmd = node_command(name, d, extra);
     secured(&mut cmd, keystore, &format!("/arm_planner/{name}"));
     Proc::spawn(name, cmd)
 }

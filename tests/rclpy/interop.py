@@ -206,7 +206,10 @@ def cmd_params(node, a):
                        for d in descs}
     types = call(client.get_parameter_types(["joint_state_rate", "label", "joint_names", "nope"])).types
     res["types"] = list(types)
-    spin_until(node, lambda: any("parameter label set" in m.msg for m in logs), 5.0)
+    # Both lines the test looks for (the refusals come after the set: waiting for the set
+    # alone lost them on a loaded machine).
+    spin_until(node, lambda: any("parameter label set" in m.msg for m in logs)
+               and any("refused parameter change" in m.msg for m in logs), 5.0)
     res["rosout"] = [{"name": m.name, "level": m.level, "msg": m.msg} for m in logs]
     out(res)
     return 0

@@ -30,6 +30,11 @@ pub fn now() -> f64 {
 
 /// A node of the graph with its params/<name>.yaml and `extra` arguments after it.
 pub fn node(name: &str, domain: u16, extra: &[&str]) -> Proc {
+    Proc::spawn(name, node_command(name, domain, extra))
+}
+
+/// The command [`node`] runs, to add to.
+pub fn node_command(name: &str, domain: u16, extra: &[&str]) -> Command {
     let mut cmd = Command::new(bin(name));
     cmd.arg("--ros-args")
         .arg("--params-file")
@@ -38,7 +43,7 @@ pub fn node(name: &str, domain: u16, extra: &[&str]) -> Proc {
         // planner=auto must pick the offline planner whatever the developer's shell holds.
         .env_remove("DEEPSEEK_API_KEY");
     ros_env(&mut cmd, domain);
-    Proc::spawn(name, cmd)
+    cmd
 }
 
 /// Resident memory of a process (kB), from /proc.
