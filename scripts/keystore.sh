@@ -8,7 +8,8 @@
 #   /arm_planner/sim_node, /arm_planner/agilebot_bridge   the arm: publish joint_states, scene,
 #                                                          robot_description (clock, task_status);
 #                                                          subscribe the commands
-#   /arm_planner/rl_planner       subscribe subgoals, joint_states, scene; publish the commands
+#   /arm_planner/rl_planner       subscribe subgoals, joint_states, scene, task_status; publish
+#                                 the commands
 #   /arm_planner/task_planner     subscribe instruction, scene, task_status; publish subgoals
 #   /arm_planner/operator         instruct, monitors: publish instruction; read everything else
 #   /arm_planner/observer         read-only: joint_states, scene, task_status, robot_description
@@ -53,7 +54,7 @@ if [ ${#SPECS[@]} -eq 0 ]; then
   SPECS=(
     "/arm_planner/sim_node:pub=$arm:sub=rt/joint_velocity_cmd,rt/gripper_cmd"
     "/arm_planner/agilebot_bridge:pub=$arm:sub=rt/joint_velocity_cmd,rt/gripper_cmd,rt/task_status"
-    "/arm_planner/rl_planner:pub=rt/joint_velocity_cmd,rt/gripper_cmd,rt/task_status:sub=rt/subgoals,rt/joint_states,rt/scene,rt/clock"
+    "/arm_planner/rl_planner:pub=rt/joint_velocity_cmd,rt/gripper_cmd,rt/task_status:sub=rt/subgoals,rt/joint_states,rt/scene,rt/clock,rt/task_status"
     "/arm_planner/task_planner:pub=rt/subgoals,rt/task_status:sub=rt/instruction,rt/scene,rt/task_status,rt/clock"
     "/arm_planner/operator:pub=rt/instruction:sub=rt/task_status,rt/scene,rt/joint_states,rt/robot_description,rt/subgoals,rt/joint_velocity_cmd,rt/gripper_cmd,rt/clock"
     "/arm_planner/observer:sub=rt/joint_states,rt/scene,rt/task_status,rt/robot_description,rt/clock"

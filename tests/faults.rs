@@ -136,6 +136,35 @@ fn killing_rl_planner_mid_motion_stops_the_arm_and_fails_the_task() {
     eprintln!("rl_planner killed: FAILED {reported:.2} s later: {msg}");
 }
 
+/// Found by the soak: task_planner's supervision failed a task whose executor had only
+/// frozen for 2.4 s (a loaded machine), and rl_planner, running again, went on moving the
+/// arm under a FAILED task. A task ended by anyone must end its motion.
+#[test]
+fn a_task_failed_elsewhere_stops_the_executor_and_the_arm() {
+    let d = domain(86);
+    let _sim = node("sim_node", d, &[]);
+    let _rl = node("rl_planner", d, &[]);
+    let _tp = node("task_planner", d, &["-p", "planner:=offline"]);
+    let mut m = Monitor::start(d);
+    let (id, _) = start_moving_task(&mut m, TASK);
+    let fault = now();
+    m.send(json!({"task_status": {"task_id": id, "state": FAILED, "message": "declared lost"}}));
+    let end = m
+        .wait(Duration::from_secs(5), |e| {
+            e["k"] == "s" && e["id"] == id.as_str() && e["state"] == support::graph::CANCELLED
+        })
+        .unwrap_or_else(|| panic!("{id}: rl_planner did not end it: {:?}", m.statuses(&id)));
+    let msg = end["msg"].as_str().unwrap();
+    assert!(msg.contains("ended elsewhere: declared lost"), "{msg}");
+    m.record_for(Duration::from_secs(1));
+    assert_rest_within(&m, fault, now(), "task failed elsewhere");
+    assert_eq!(
+        m.motion_commands_after(f(&end["t"]) + 0.05),
+        0,
+        "rl_planner kept commanding a task that had ended"
+    );
+}
+
 #[test]
 fn stopping_task_planner_while_it_plans_fails_the_task_and_nothing_moves() {
     let d = domain(81);

@@ -14,6 +14,7 @@ and publishes what the test writes on its stdin, one JSON object per line:
   {"flood": ["text", ...], "rate": 200}                   many, at that rate (Hz)
   {"subgoals": {"task_id": T, "subgoals": [[action, x, y, z, tol, speed], ...]}}
   {"joint_velocity": {"name": [...], "velocity": [...]}}
+  {"task_status": {"task_id": T, "state": n, "message": text}}
 
 It prints {"k": "ready"} once its subscriptions and publishers exist, and {"k": "sent", ...}
 after each request.
@@ -78,6 +79,7 @@ def main():
     instruction_pub = node.create_publisher(String, "/instruction", qos(1000))
     subgoal_pub = node.create_publisher(SubgoalArray, "/subgoals", qos(10))
     command_pub = node.create_publisher(JointVelocity, "/joint_velocity_cmd", qos(10))
+    status_pub = node.create_publisher(TaskStatus, "/task_status", qos(10, latched=True))
 
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -116,6 +118,12 @@ def main():
                 s.tolerance, s.speed_scale = float(tol), float(speed)
                 msg.subgoals.append(s)
             subgoal_pub.publish(msg)
+            out({"k": "sent", "t": time.time(), "n": 1})
+        elif "task_status" in req:
+            spec = req["task_status"]
+            msg = TaskStatus()
+            msg.task_id, msg.state, msg.message = spec["task_id"], int(spec["state"]), spec["message"]
+            status_pub.publish(msg)
             out({"k": "sent", "t": time.time(), "n": 1})
         elif "joint_velocity" in req:
             spec = req["joint_velocity"]

@@ -234,6 +234,9 @@ fn main() -> Result<()> {
     let joint_sub =
         node.subscription::<sensor_msgs::JointState>("joint_states", qos::joint_states())?;
     let scene_sub = node.subscription::<apm::Scene>("scene", qos::scene())?;
+    // Someone else ending the running task (task_planner's supervision after a stall of this
+    // loop, an operator) ends its motion too: a FAILED task must not keep the arm moving.
+    let others_status = node.subscription::<apm::TaskStatus>("task_status", qos::task_status())?;
     let cmd_pub = node.publisher::<apm::JointVelocity>("joint_velocity_cmd", qos::command())?;
     let grip_pub = node.publisher::<apm::GripperCommand>("gripper_cmd", qos::command())?;
     let status_pub = node.publisher::<apm::TaskStatus>("task_status", qos::task_status())?;
@@ -312,6 +315,18 @@ fn main() -> Result<()> {
             }
         }
         while let Ok(Some(_)) = scene_sub.take() {}
+        while let Ok(Some((st, _))) = others_status.take() {
+            // This node's own end of a task arrives after the task is over, so a terminal
+            // status for the task still running is someone else's.
+            let ended = matches!(
+                st.state,
+                apm::TaskStatus::FAILED | apm::TaskStatus::CANCELLED
+            );
+            if ended && executor.task_id() == Some(st.task_id.as_str()) {
+                let reason = format!("ended elsewhere: {}", st.message);
+                publish(executor.cancel(&reason, clock()));
+            }
+        }
         while let Ok(Some((msg, _))) = plan_sub.take() {
             match checker.check(&msg) {
                 Ok(plan) => {

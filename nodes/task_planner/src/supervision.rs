@@ -23,7 +23,8 @@ impl SilentExecutor {
         if self.acknowledged {
             format!(
                 "the executor (rl_planner) stopped reporting on this task: nothing for {:.1} s; \
-                 it is presumed lost and the arm stopped by its command watchdog",
+                 it is presumed lost (the arm stops on its command watchdog; an executor that \
+                 is only late ends the task when it sees this)",
                 self.silent_for.as_secs_f64()
             )
         } else {
