@@ -142,7 +142,10 @@ fn the_graph_runs_secured_and_a_node_without_credentials_can_neither_read_nor_co
     eprintln!("credentialed /joint_velocity_cmd moved joint1 at {moved:.3} rad/s; the outsider's: {outsider_max:.4}");
 
     // The whole graph, secured: plan, execute, the block in the bin.
-    let _rl = secure_node("rl_planner", d, &keystore, &[]);
+    // With security on, rustdds once held /joint_states back just over the shipped 0.2 s
+    // feedback_timeout mid-task (1 of 4 runs, a fresh-clone CI run): secured graphs need a
+    // longer one (issue 8 note), given here as a deployment would.
+    let _rl = secure_node("rl_planner", d, &keystore, &["-p", "feedback_timeout:=0.5"]);
     let _tp = secure_node("task_planner", d, &keystore, &["-p", "planner:=offline"]);
     let mut instruct = Command::new(bin("instruct"));
     instruct.args([
