@@ -13,6 +13,7 @@ task_planner:
     planner: auto
     executor_wait: 5.0      # s a plan waits for rl_planner on /subgoals before the task fails
     execution_silence_timeout: 2.0  # s without word from rl_planner on a handed-over task before it fails
+    handover_resend_period: 0.5     # s between re-sends of a plan rl_planner has not yet reported on (0: once)
     queue_size: 8
     max_instruction_length: 500
     scene_timeout: 5.0

@@ -149,6 +149,14 @@ fn an_english_and_a_chinese_instruction_become_validated_subgoal_arrays() {
     assert!(r.get("error").is_none(), "{r}");
     let arrays = r["subgoals"].as_array().unwrap();
     assert_eq!(arrays.len(), 2, "{r}");
+    // Nothing executes here, so each plan was sent again; every copy the same plan.
+    assert!(r["differing_copies"].as_array().unwrap().is_empty(), "{r}");
+    for array in arrays {
+        let n = r["copies"][array["task_id"].as_str().unwrap()]
+            .as_i64()
+            .unwrap();
+        assert!(n >= 2, "{n} copies of {}: {r}", array["task_id"]);
+    }
     for (array, instruction) in arrays.iter().zip([en, zh]) {
         assert_eq!(array["instruction"], instruction);
         assert_eq!(array["planner"], "offline");

@@ -2,6 +2,9 @@
 """rclpy side of the task_planner tests: publishes an instruction exactly as
 `ros2 topic pub --once /instruction std_msgs/String "{data: ...}"` would, then reports
 the /subgoals and /task_status that followed, as one JSON object on stdout.
+task_planner sends a plan again until an executor reports on it, and with no executor here
+each plan arrives several times: a task's plan is reported once, with how many copies came
+and whether any copy differed from the first.
 With --rosout it also reports what task_planner logged on /rosout meanwhile (the tests
 check that no secret reaches it).
 """
@@ -27,8 +30,27 @@ def main():
     node = Node("planner_client")
     from std_msgs.msg import String
     from arm_planner_msgs.msg import SubgoalArray, TaskStatus
-    subgoals, statuses = [], []
-    node.create_subscription(SubgoalArray, "/subgoals", subgoals.append, 10)
+    subgoals, statuses, copies, differing = [], [], {}, []
+
+    def as_dict(m):
+        return {
+            "task_id": m.task_id, "instruction": m.instruction, "planner": m.planner,
+            "frame_id": m.header.frame_id,
+            "steps": [{"action_type": s.action_type, "target": s.target_description,
+                       "position": [s.position.x, s.position.y, s.position.z],
+                       "tolerance": s.tolerance, "speed_scale": s.speed_scale} for s in m.subgoals],
+        }
+
+    def on_subgoals(m):
+        d = as_dict(m)
+        first = next((x for x in subgoals if x["task_id"] == m.task_id), None)
+        copies[m.task_id] = copies.get(m.task_id, 0) + 1
+        if first is None:
+            subgoals.append(d)
+        elif first != d:
+            differing.append(m.task_id)
+
+    node.create_subscription(SubgoalArray, "/subgoals", on_subgoals, 10)
     node.create_subscription(TaskStatus, "/task_status", statuses.append,
                              QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                         durability=DurabilityPolicy.VOLATILE))
@@ -62,13 +84,9 @@ def main():
         while time.monotonic() < quiet:
             rclpy.spin_once(node, timeout_sec=0.05)
         print(json.dumps({
-            "subgoals": [{
-                "task_id": m.task_id, "instruction": m.instruction, "planner": m.planner,
-                "frame_id": m.header.frame_id,
-                "steps": [{"action_type": s.action_type, "target": s.target_description,
-                           "position": [s.position.x, s.position.y, s.position.z],
-                           "tolerance": s.tolerance, "speed_scale": s.speed_scale} for s in m.subgoals],
-            } for m in subgoals],
+            "subgoals": subgoals,
+            "copies": copies,
+            "differing_copies": differing,
             "statuses": [{"task_id": s.task_id, "state": s.state, "total": s.total_subgoals,
                           "message": s.message} for s in statuses],
             "rosout": rosout,

@@ -11,7 +11,7 @@ use arm_planner_msgs::{arm_planner_msgs as apm, sensor_msgs};
 use arm_planner_runtime::{header, qos, ParamSpec, RosNode};
 use rl_planner::execution::{
     ExecutionConfig, ExecutorTick, JointFeedback, PlanChecker, StatusEvent, SubgoalExecutor,
-    TaskOutcome,
+    TakenTasks, TaskOutcome,
 };
 use rl_planner::{ActorCritic, WorkspaceRegion};
 use sim_node::{default_urdf_path, ArmKinematics, RobotModel, ARM_DOF, BASE_LINK, TCP_LINK};
@@ -229,6 +229,7 @@ fn main() -> Result<()> {
             .collect(),
     };
     let mut executor = SubgoalExecutor::new(config.clone(), policy, &model);
+    let mut taken = TakenTasks::new(1024);
 
     let plan_sub = node.subscription::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
     let joint_sub =
@@ -328,6 +329,10 @@ fn main() -> Result<()> {
             }
         }
         while let Ok(Some((msg, _))) = plan_sub.take() {
+            if !taken.take(&msg.task_id) {
+                tracing::debug!("task {}: a repeated copy of its plan, ignored", msg.task_id);
+                continue;
+            }
             match checker.check(&msg) {
                 Ok(plan) => {
                     tracing::info!(

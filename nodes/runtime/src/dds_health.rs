@@ -85,12 +85,17 @@ mod tests {
     fn threads_are_counted_by_name() {
         let before = threads_named("arm-test-thr").unwrap();
         let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<()>();
         let t = std::thread::Builder::new()
             .name("arm-test-thread".into())
             .spawn(move || {
+                let _ = ready_tx.send(());
                 let _ = rx.recv();
             })
             .unwrap();
+        // The new thread names itself once it runs: spawn() can return before that (a CI
+        // run counted 0 here).
+        ready_rx.recv().unwrap();
         assert_eq!(threads_named("arm-test-thr"), Some(before + 1));
         drop(tx);
         t.join().unwrap();

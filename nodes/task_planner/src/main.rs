@@ -107,6 +107,14 @@ fn specs() -> Vec<ParamSpec> {
         .read_only()
         .range(0.1, 600.0),
         ParamSpec::new(
+            "handover_resend_period",
+            0.5,
+            "A handed-over plan the executor has not yet reported on is sent again this often, \
+             until execution_silence_timeout fails the task; 0: sent once (s)",
+        )
+        .read_only()
+        .range(0.0, 60.0),
+        ParamSpec::new(
             "queue_size",
             8i64,
             "Instructions waiting to be planned; more are refused",
@@ -275,7 +283,13 @@ fn main() -> Result<()> {
     let mut planning: std::collections::BTreeSet<String> = std::collections::BTreeSet::new();
     let mut supervisor = ExecutionSupervisor::new(Duration::from_secs_f64(
         node.param("execution_silence_timeout")?,
+    ))
+    .resending_every(Duration::from_secs_f64(
+        node.param("handover_resend_period")?,
     ));
+    // The plans of handed-over tasks the executor has not reported on yet, to send again.
+    let mut unacknowledged: std::collections::BTreeMap<String, apm::SubgoalArray> =
+        std::collections::BTreeMap::new();
     let mut pending: std::collections::VecDeque<PendingPlan> = std::collections::VecDeque::new();
     tracing::info!("waiting for /instruction");
     while !shutdown.requested() {
@@ -385,7 +399,7 @@ fn main() -> Result<()> {
                     ));
                     continue;
                 }
-                if let Err(e) = subgoals_pub.publish(p.msg) {
+                if let Err(e) = subgoals_pub.publish(p.msg.clone()) {
                     publish_status(status(
                         &node,
                         &p.task_id,
@@ -396,6 +410,7 @@ fn main() -> Result<()> {
                     continue;
                 }
                 supervisor.handed(&p.task_id, Instant::now());
+                unacknowledged.insert(p.task_id.clone(), p.msg);
                 // Still PLANNING with the count: rl_planner reports EXECUTING from here.
                 publish_status(status(
                     &node,
@@ -425,6 +440,17 @@ fn main() -> Result<()> {
                 0,
                 lost.reason(),
             ));
+        }
+        for task_id in supervisor.due_for_resend(Instant::now()) {
+            if let Some(msg) = unacknowledged.get(&task_id) {
+                tracing::info!("{task_id}: no word from the executor yet; plan sent again");
+                if let Err(e) = subgoals_pub.publish(msg.clone()) {
+                    tracing::warn!("/subgoals: {e:?}");
+                }
+            }
+        }
+        if !unacknowledged.is_empty() {
+            unacknowledged.retain(|id, _| supervisor.awaits_acknowledgement(id));
         }
         if idle {
             std::thread::sleep(Duration::from_millis(5));

@@ -188,6 +188,8 @@ fn main() -> Result<()> {
     // Safety net for the same race: no PLANNING for this instruction within 3 s means
     // task_planner did not receive it (it answers at once), so it is sent once more.
     let mut resent = false;
+    // task_planner re-sends a plan until rl_planner reports on it: show it once.
+    let mut plan_shown = false;
     while Instant::now() < deadline {
         if task_id.is_none() && !resent && sent.elapsed() > Duration::from_secs(3) {
             resent = true;
@@ -197,7 +199,8 @@ fn main() -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
         while let Ok(Some((plan, _))) = plan_sub.take() {
-            if task_id.as_deref() == Some(plan.task_id.as_str()) {
+            if !plan_shown && task_id.as_deref() == Some(plan.task_id.as_str()) {
+                plan_shown = true;
                 println!(
                     "plan from {} ({} sub-goals):",
                     plan.planner,

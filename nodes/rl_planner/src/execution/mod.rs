@@ -4,11 +4,13 @@
 //! seconds, so the same code runs in the node, in tests and in benchmarks.
 
 pub mod executor;
+pub mod handover;
 pub mod plan;
 pub mod precision;
 
 pub use executor::{
     ExecutionConfig, ExecutorTick, JointFeedback, StatusEvent, SubgoalExecutor, TaskOutcome,
 };
+pub use handover::TakenTasks;
 pub use plan::{ExecutionPlan, PlanChecker, PlanError, PlannedStep};
 pub use precision::PrecisionServo;
