@@ -281,15 +281,12 @@ fn main() -> Result<()> {
     let mut count: u64 = 0;
     // Accepted and not yet planned (queued or on the worker): failed if the node stops.
     let mut planning: std::collections::BTreeSet<String> = std::collections::BTreeSet::new();
-    let mut supervisor = ExecutionSupervisor::new(Duration::from_secs_f64(
-        node.param("execution_silence_timeout")?,
-    ))
+    let mut supervisor: ExecutionSupervisor<apm::SubgoalArray> = ExecutionSupervisor::new(
+        Duration::from_secs_f64(node.param("execution_silence_timeout")?),
+    )
     .resending_every(Duration::from_secs_f64(
         node.param("handover_resend_period")?,
     ));
-    // The plans of handed-over tasks the executor has not reported on yet, to send again.
-    let mut unacknowledged: std::collections::BTreeMap<String, apm::SubgoalArray> =
-        std::collections::BTreeMap::new();
     let mut pending: std::collections::VecDeque<PendingPlan> = std::collections::VecDeque::new();
     tracing::info!("waiting for /instruction");
     while !shutdown.requested() {
@@ -409,8 +406,7 @@ fn main() -> Result<()> {
                     ));
                     continue;
                 }
-                supervisor.handed(&p.task_id, Instant::now());
-                unacknowledged.insert(p.task_id.clone(), p.msg);
+                supervisor.handed(&p.task_id, p.msg, Instant::now());
                 // Still PLANNING with the count: rl_planner reports EXECUTING from here.
                 publish_status(status(
                     &node,
@@ -441,16 +437,11 @@ fn main() -> Result<()> {
                 lost.reason(),
             ));
         }
-        for task_id in supervisor.due_for_resend(Instant::now()) {
-            if let Some(msg) = unacknowledged.get(&task_id) {
-                tracing::info!("{task_id}: no word from the executor yet; plan sent again");
-                if let Err(e) = subgoals_pub.publish(msg.clone()) {
-                    tracing::warn!("/subgoals: {e:?}");
-                }
+        for (task_id, msg) in supervisor.due_for_resend(Instant::now()) {
+            tracing::info!("{task_id}: no word from the executor yet; plan sent again");
+            if let Err(e) = subgoals_pub.publish(msg.clone()) {
+                tracing::warn!("/subgoals: {e:?}");
             }
-        }
-        if !unacknowledged.is_empty() {
-            unacknowledged.retain(|id, _| supervisor.awaits_acknowledgement(id));
         }
         if idle {
             std::thread::sleep(Duration::from_millis(5));

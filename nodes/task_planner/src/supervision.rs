@@ -46,9 +46,10 @@ impl SilentExecutor {
     }
 }
 
-/// What is known of one handed-over task.
-#[derive(Clone, Copy, Debug)]
-struct Watch {
+/// What is known of one handed-over task, and its plan (to send again).
+#[derive(Clone, Debug)]
+struct Watch<P> {
+    plan: P,
     /// When the executor last reported on it (when it was first sent, before that).
     last_heard: Instant,
     acknowledged: bool,
@@ -56,15 +57,16 @@ struct Watch {
     sends: u32,
 }
 
-/// Tasks handed to an executor and not yet finished, with when each was last heard of.
+/// Tasks handed to an executor and not yet finished, with when each was last heard of;
+/// `P` is what is sent to the executor (the node's SubgoalArray).
 #[derive(Debug)]
-pub struct ExecutionSupervisor {
+pub struct ExecutionSupervisor<P = ()> {
     silence_timeout: Duration,
     resend_period: Option<Duration>,
-    watched: BTreeMap<String, Watch>,
+    watched: BTreeMap<String, Watch<P>>,
 }
 
-impl ExecutionSupervisor {
+impl<P> ExecutionSupervisor<P> {
     /// `silence_timeout` must exceed the executor's status period by a safe margin. Plans
     /// are sent once; see [`ExecutionSupervisor::resending_every`].
     pub fn new(silence_timeout: Duration) -> Self {
@@ -83,10 +85,11 @@ impl ExecutionSupervisor {
     }
 
     /// The plan of `task_id` was published to the executor at `now`.
-    pub fn handed(&mut self, task_id: &str, now: Instant) {
+    pub fn handed(&mut self, task_id: &str, plan: P, now: Instant) {
         self.watched.insert(
             task_id.to_string(),
             Watch {
+                plan,
                 last_heard: now,
                 acknowledged: false,
                 last_sent: now,
@@ -111,9 +114,9 @@ impl ExecutionSupervisor {
         self.watched.get(task_id).is_some_and(|w| !w.acknowledged)
     }
 
-    /// The unacknowledged tasks whose plan is due to be sent again at `now`; each is
-    /// counted as sent.
-    pub fn due_for_resend(&mut self, now: Instant) -> Vec<String> {
+    /// The unacknowledged tasks whose plan is due to be sent again at `now`, with their
+    /// plans; each is counted as sent.
+    pub fn due_for_resend(&mut self, now: Instant) -> Vec<(&str, &P)> {
         let Some(period) = self.resend_period else {
             return Vec::new();
         };
@@ -122,7 +125,7 @@ impl ExecutionSupervisor {
             if !w.acknowledged && now.saturating_duration_since(w.last_sent) >= period {
                 w.last_sent = now;
                 w.sends += 1;
-                due.push(id.clone());
+                due.push((id.as_str(), &w.plan));
             }
         }
         due
@@ -170,7 +173,7 @@ mod tests {
     fn a_task_the_executor_keeps_reporting_on_is_never_declared_lost() {
         let t0 = Instant::now();
         let mut s = ExecutionSupervisor::new(2 * S);
-        s.handed("a", t0);
+        s.handed("a", (), t0);
         for k in 1..10 {
             s.on_executor_status("a", false, t0 + k * S);
             assert!(s.silent(t0 + k * S + S).is_empty());
@@ -182,8 +185,8 @@ mod tests {
     fn a_silent_task_is_reported_once_with_how_long_it_was_silent() {
         let t0 = Instant::now();
         let mut s = ExecutionSupervisor::new(2 * S);
-        s.handed("a", t0);
-        s.handed("b", t0);
+        s.handed("a", (), t0);
+        s.handed("b", (), t0);
         s.on_executor_status("b", false, t0 + S);
         let lost = s.silent(t0 + 2 * S + Duration::from_millis(500));
         assert_eq!(lost.len(), 1);
@@ -205,7 +208,7 @@ mod tests {
     fn a_finished_task_and_unknown_tasks_are_not_watched() {
         let t0 = Instant::now();
         let mut s = ExecutionSupervisor::new(S);
-        s.handed("a", t0);
+        s.handed("a", (), t0);
         s.on_executor_status("a", true, t0);
         s.on_executor_status("stranger", false, t0);
         assert!(s.is_empty());
@@ -217,14 +220,14 @@ mod tests {
         let t0 = Instant::now();
         let ms = Duration::from_millis;
         let mut s = ExecutionSupervisor::new(2 * S).resending_every(ms(500));
-        s.handed("a", t0);
+        s.handed("a", (), t0);
         assert!(s.due_for_resend(t0 + ms(499)).is_empty());
-        assert_eq!(s.due_for_resend(t0 + ms(500)), vec!["a".to_string()]);
+        assert_eq!(s.due_for_resend(t0 + ms(500)), vec![("a", &())]);
         assert!(
             s.due_for_resend(t0 + ms(600)).is_empty(),
             "counted from the last send"
         );
-        assert_eq!(s.due_for_resend(t0 + ms(1000)), vec!["a".to_string()]);
+        assert_eq!(s.due_for_resend(t0 + ms(1000)), vec![("a", &())]);
         assert!(s.awaits_acknowledgement("a"));
         s.on_executor_status("a", false, t0 + ms(1100));
         assert!(!s.awaits_acknowledgement("a"));
@@ -239,7 +242,7 @@ mod tests {
         let t0 = Instant::now();
         let ms = Duration::from_millis;
         let mut s = ExecutionSupervisor::new(2 * S).resending_every(ms(500));
-        s.handed("a", t0);
+        s.handed("a", (), t0);
         for k in 1..=4 {
             s.due_for_resend(t0 + k * ms(500));
         }
@@ -258,7 +261,7 @@ mod tests {
     fn without_a_resend_period_a_plan_is_sent_once() {
         let t0 = Instant::now();
         let mut s = ExecutionSupervisor::new(2 * S).resending_every(Duration::ZERO);
-        s.handed("a", t0);
+        s.handed("a", (), t0);
         assert!(s.due_for_resend(t0 + 5 * S).is_empty());
         assert!(s.silent(t0 + 3 * S)[0].reason().contains("sent 1 time)"));
     }
