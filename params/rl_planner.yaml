@@ -11,5 +11,7 @@ rl_planner:
     status_period: 0.5
     default_tolerance: 0.01
     max_subgoals: 64
-    workspace_min: [0.15, -0.5, 0.02]
-    workspace_max: [0.75, 0.5, 0.6]
+    # The cell's workspace (the same box task_planner checks); min z is the lowest tool z.
+    workspace:
+      min: [0.15, -0.5, 0.02]
+      max: [0.75, 0.5, 0.6]

@@ -1,4 +1,4 @@
-# task_planner: instruction -> validated sub-goals (DESIGN.md §3).
+# task_planner: instruction -> validated sub-goals (docs/ARCHITECTURE.md).
 # planner: auto   = the LLM planner when DEEPSEEK_API_KEY is set, else the offline planner;
 #          offline = deterministic English/Chinese planner, no network;
 #          llm     = the LLM planner (alias deepseek), also for keyless local servers.
@@ -27,8 +27,9 @@ task_planner:
       json_mode: true
       prompt_dir: ""         # empty: the built-in prompt (assets/prompts)
     safety:
-      min_z: 0.02
       approach_height: 0.2
-      workspace_min: [0.15, -0.5, 0.0]
-      workspace_max: [0.75, 0.5, 0.6]
+      # The cell's workspace (the same box rl_planner checks); min z is the lowest tool z.
+      workspace:
+        min: [0.15, -0.5, 0.02]
+        max: [0.75, 0.5, 0.6]
       max_reach: 0.8

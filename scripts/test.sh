@@ -1,15 +1,21 @@
 #!/usr/bin/env bash
-# The test command (README, .ci/run): set-up if needed, then every test of the workspace,
-# the rclpy interop tests over real DDS included, then every fuzz target for 20 s.
+# The test command (README, .ci/run): set-up if needed, formatting and lints, then every
+# test of the workspace, the rclpy interop tests over real DDS included, then every fuzz
+# target for 20 s.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
 bash scripts/setup.sh
 # A base for the tests' ROS_DOMAIN_IDs, so two runs on one machine do not meet.
 export ARM_PLANNER_TEST_DOMAIN_BASE=${ARM_PLANNER_TEST_DOMAIN_BASE:-$(( $$ % 100 ))}
+cargo fmt --all --check
+(cd fuzz && cargo fmt --check)
 start=$(date +%s)
 cargo build --workspace --all-targets --locked
 echo "[test] build: $(( $(date +%s) - start )) s" >&2
+start=$(date +%s)
+cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "[test] clippy: $(( $(date +%s) - start )) s" >&2
 cargo test --workspace --locked "$@"
 # The fuzz targets, briefly (the long runs: scripts/fuzz.sh 600). Skipped when only some
 # tests were asked for.

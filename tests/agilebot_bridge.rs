@@ -224,7 +224,7 @@ fn a_joint_driven_at_its_limit_stops_at_the_margin_before_the_controller_alarms(
     let s = Scratch::new("limit");
     let _b = bridge(d, &s, &[]);
     // joint3's soft limit is −2.81 rad; the bridge keeps 0.05 rad from it.
-    let mut start = sim_node::HOME;
+    let mut start = arm_cell::HOME;
     start[2] = -2.70;
     let _c = sidecar(&s, json!({"initial_joints": start}));
     let r = drive(d, "joint3", -0.5, 2.0, 1.0);
@@ -352,8 +352,10 @@ const TEXT: &str = "pick up the red block and put it in the blue bin";
 
 /// The TCP (base frame) at the joint positions the controller logged.
 fn tcp(joints: &Value) -> [f64; 3] {
-    let model = sim_node::RobotModel::from_urdf_file(sim_node::default_urdf_path()).unwrap();
-    let k = sim_node::ArmKinematics::new(&model);
+    let model =
+        arm_model::RobotModel::from_urdf_file(arm_cell::AssetRoot::locate().unwrap().urdf())
+            .unwrap();
+    let k = arm_model::ArmKinematics::new(&model);
     let q: [f64; 6] = std::array::from_fn(|i| joints[i].as_f64().unwrap());
     let p = k.tcp_position(&q);
     [p.x, p.y, p.z]

@@ -91,7 +91,7 @@ fn a_dead_required_node_stops_the_graph_and_sigint_stops_everything() {
         .find(|(n, _)| n == "task_planner")
         .unwrap()
         .clone();
-    unsafe { libc::kill(victim as i32, libc::SIGKILL) };
+    send_signal(victim, libc::SIGKILL);
     let code = wait_exit(&mut launch, Duration::from_secs(15));
     assert_eq!(
         code,
@@ -115,9 +115,18 @@ fn a_dead_required_node_stops_the_graph_and_sigint_stops_everything() {
     let (mut launch, rx) = start(domain(61));
     let mut lines = Vec::new();
     let pids = wait_started(&rx, &mut lines);
-    unsafe { libc::kill(launch.id() as i32, libc::SIGINT) };
+    send_signal(launch.id(), libc::SIGINT);
     assert_eq!(wait_exit(&mut launch, Duration::from_secs(15)), Some(0));
     for (n, p) in &pids {
         assert!(!alive(*p), "{n} (pid {p}) still running after SIGINT");
+    }
+}
+
+// kill(2) has no safe wrapper in std.
+#[allow(unsafe_code)]
+fn send_signal(pid: u32, signal: i32) {
+    // SAFETY: kill(2) on a child's PID has no memory effects in this process.
+    unsafe {
+        libc::kill(pid as libc::pid_t, signal);
     }
 }

@@ -69,7 +69,7 @@ fn a_recording_decodes_with_foxglove_s_reader() {
         .iter()
         .map(|p| p.as_f64().unwrap())
         .collect();
-    for (got, want) in q.iter().zip(sim_node::HOME) {
+    for (got, want) in q.iter().zip(arm_cell::HOME) {
         assert!(
             (got - want).abs() < 1e-3,
             "decoded joint position {got}, sim at {want}"

@@ -11,8 +11,7 @@ use support::{bin, domain, ros_env, run_rclpy, Proc};
 
 const SCRIPT: &str = "tests/rclpy/executor_client.py";
 const T: Duration = Duration::from_secs(90);
-const SUCCEEDED: i64 = 2;
-const FAILED: i64 = 3;
+use support::graph::{FAILED, SUCCEEDED};
 
 fn start(domain: u16) -> (Proc, Proc) {
     let mut sim = Command::new(bin("sim_node"));

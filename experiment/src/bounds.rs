@@ -6,9 +6,10 @@
 //! close the gripper on it, and carry it until its bottom clears the bin's rim above the
 //! bin's centre (where opening drops it in).
 
+use arm_cell::HOME;
+use arm_model::{ArmKinematics, IkOptions, JointVector, RobotModel, ARM_DOF};
 use nalgebra::Point3;
 use serde::Serialize;
-use sim_node::{ArmKinematics, IkOptions, JointVector, RobotModel, ARM_DOF, HOME};
 
 use crate::scenario::Scenario;
 

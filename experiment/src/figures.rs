@@ -15,7 +15,7 @@ fn err(e: impl std::fmt::Display) -> String {
 
 /// Three panels: path length, execution time, success rate.
 pub fn draw_bars(path: &Path, report: &Report) -> DrawResult {
-    let labels = rl_planner::curve::register_font();
+    let labels = rl_training::curve::register_font();
     let root = BitMapBackend::new(path, (1200, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let panels = root.split_evenly((1, 3));
@@ -147,7 +147,7 @@ pub fn draw_bars(path: &Path, report: &Report) -> DrawResult {
 /// Evaluation success over env steps, one line per policy, from the training-curve CSVs
 /// that ship beside the policies (rl_planner's curve format).
 pub fn draw_training(path: &Path, curves: &[(String, Vec<(f64, f64)>)]) -> DrawResult {
-    let labels = rl_planner::curve::register_font();
+    let labels = rl_training::curve::register_font();
     let root = BitMapBackend::new(path, (800, 450)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let max_x = curves

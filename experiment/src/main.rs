@@ -8,6 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context as _, Result};
+use arm_cell::AssetRoot;
 use arm_planner_experiment::figures::{draw_bars, draw_training, read_curve};
 use arm_planner_experiment::report::{markdown, summarise, write_json, TrainingCost};
 use arm_planner_experiment::{run, ExperimentConfig, Method, ScenarioConfig};
@@ -39,10 +40,6 @@ struct Args {
     /// The whole-task policy of the pure-RL method.
     #[arg(long)]
     pick_place_policy: Option<PathBuf>,
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
 /// Env steps to the evaluation thresholds, from a shipped policy's card.
@@ -83,12 +80,11 @@ fn main() -> Result<()> {
     if args.scenes == 0 {
         bail!("--scenes must be at least 1");
     }
-    let reach_policy = args
-        .reach_policy
-        .unwrap_or_else(|| repo().join("assets/policies/reach.safetensors"));
+    let assets = AssetRoot::locate()?;
+    let reach_policy = args.reach_policy.unwrap_or_else(|| assets.policy("reach"));
     let pick_place_policy = args
         .pick_place_policy
-        .unwrap_or_else(|| repo().join("assets/policies/pick_place.safetensors"));
+        .unwrap_or_else(|| assets.policy("pick_place"));
     let config = ExperimentConfig {
         scenes: args.scenes,
         seed: args.seed,
@@ -96,7 +92,7 @@ fn main() -> Result<()> {
         time_limit: args.time_limit,
         settle: 1.5,
         methods,
-        urdf: args.urdf.unwrap_or_else(sim_node::default_urdf_path),
+        urdf: args.urdf.unwrap_or_else(|| assets.urdf()),
         reach_policy: reach_policy.clone(),
         pick_place_policy: pick_place_policy.clone(),
     };

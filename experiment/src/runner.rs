@@ -6,13 +6,18 @@
 
 use std::path::{Path, PathBuf};
 
+use arm_cell::task::DEFAULT_TOLERANCE;
+use arm_cell::Workspace;
+use arm_cell::{ObjectKind, Scene};
+use arm_model::{ArmKinematics, RobotModel};
+use arm_planner_msgs::convert::subgoal_array;
 use arm_planner_msgs::std_msgs;
 use rl_planner::execution::{ExecutionConfig, ExecutionPlan, PlanChecker};
-use rl_planner::pick_place::run_pick_place;
-use rl_planner::{ActorCritic, WorkspaceRegion};
+use rl_planner::ActorCritic;
+use rl_training::pick_place::run_pick_place;
 use serde::{Deserialize, Serialize};
-use sim_node::{ArmKinematics, PhysicsConfig, RobotModel, SimWorld};
-use task_planner::{ObjectKind, OfflinePlanner, SafetyLimits, SceneObjectView, SceneView};
+use sim_node::{PhysicsConfig, SimWorld};
+use task_planner::{OfflinePlanner, SafetyLimits};
 
 use crate::bounds::{lower_bounds, LowerBounds};
 use crate::methods::{Fusion, PureLlm};
@@ -114,35 +119,18 @@ pub enum ExperimentError {
     },
 }
 
-/// The planner's view of a sim_node scene (what /scene carries).
-pub fn scene_view(scenario: &Scenario) -> SceneView {
-    SceneView::new(
-        scenario
-            .scene
-            .objects
-            .iter()
-            .filter_map(|o| {
-                let kind: ObjectKind = o.kind.as_str().parse().ok()?;
-                Some(SceneObjectView::new(
-                    o.id.clone(),
-                    kind,
-                    o.color.clone(),
-                    o.position,
-                    o.size,
-                ))
-            })
-            .collect(),
-    )
+/// The scene as the planner gets it from /scene (colours in their canonical spelling).
+pub fn planning_scene(scenario: &Scenario) -> Scene {
+    let mut scene = scenario.scene.clone();
+    scene.canonicalize_colors();
+    scene
 }
 
-/// rl_planner's checks with its default parameters (params/rl_planner.yaml).
+/// rl_planner's checks with its default parameters.
 pub fn plan_checker(model: &RobotModel) -> PlanChecker {
     PlanChecker {
-        workspace: WorkspaceRegion {
-            min: [0.15, -0.5, 0.02],
-            max: [0.75, 0.5, 0.6],
-        },
-        default_tolerance: 0.01,
+        workspace: Workspace::CELL,
+        default_tolerance: DEFAULT_TOLERANCE,
         max_subgoals: 64,
         kinematics: ArmKinematics::new(model),
     }
@@ -179,19 +167,19 @@ pub fn prepare(
             block,
             bin,
         };
-        let plan = match planner.plan(&scenario.instruction, &scene_view(&scenario)) {
+        let plan = match planner.plan(&scenario.instruction, &planning_scene(&scenario)) {
             Ok(p) => p,
             Err(e) => {
                 reject(format!("planner: {e}"));
                 continue;
             }
         };
-        let msg = task_planner::ros::subgoal_array(
+        let msg = subgoal_array(
             std_msgs::Header::default(),
             &format!("experiment-{index}"),
             &scenario.instruction,
             "offline",
-            &plan,
+            &plan.subgoals,
         );
         let checked = match checker.check(&msg) {
             Ok(p) => p,
@@ -301,7 +289,7 @@ fn run_pure_rl(
     );
     let steps = (settle / world.physics_dt()).ceil() as usize;
     for _ in 0..steps {
-        world.step(&[0.0; sim_node::ARM_DOF]);
+        world.step(&[0.0; arm_model::ARM_DOF]);
     }
     let placement = placement(&world, scenario);
     let (episode, failure) = match run {
@@ -362,8 +350,8 @@ pub fn run(
     let model = RobotModel::from_urdf_str(
         &urdf_xml,
         &config.urdf.display().to_string(),
-        sim_node::BASE_LINK,
-        sim_node::TCP_LINK,
+        arm_model::BASE_LINK,
+        arm_model::TCP_LINK,
     )
     .map_err(|e| ExperimentError::Load {
         path: config.urdf.clone(),
@@ -407,10 +395,7 @@ pub fn run(
             instruction: scenario.instruction.clone(),
             block: scenario.block.clone(),
             bin: scenario.bin.clone(),
-            obstacles: scenario
-                .scene
-                .objects_of_kind(sim_node::ObjectKind::Obstacle)
-                .count(),
+            obstacles: scenario.scene.objects_of_kind(ObjectKind::Obstacle).count(),
             subgoals: plan.steps.len(),
             bounds,
             scene_yaml: scenario.scene_yaml(),

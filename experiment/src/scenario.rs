@@ -2,9 +2,9 @@
 //! that asks for it. Every scenario is one the planner accepts and the arm can reach, so a
 //! method's failure on it is the method's, not the scene's.
 
-use rl_planner::Rng;
+use arm_cell::{ObjectKind, Scene, SceneObject, DEFAULT_BLOCK_SIZE};
+use rl_training::Rng;
 use serde::{Deserialize, Serialize};
-use sim_node::{ObjectKind, Scene, SceneObjectSpec, DEFAULT_BLOCK_SIZE};
 
 /// The colours blocks and bins come in (the offline planner knows them in EN and ZH).
 const COLORS: [&str; 3] = ["red", "green", "blue"];
@@ -64,7 +64,7 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    pub fn object(&self, id: &str) -> &SceneObjectSpec {
+    pub fn object(&self, id: &str) -> &SceneObject {
         self.scene
             .object(id)
             .expect("scenario objects come from its own scene")
@@ -87,7 +87,7 @@ struct Footprint {
 
 impl Footprint {
     #[cfg(test)]
-    fn of(o: &SceneObjectSpec) -> Self {
+    fn of(o: &SceneObject) -> Self {
         // A yawed block's footprint is bounded by its half-diagonal.
         let (hx, hy) = if o.yaw != 0.0 {
             let r = 0.5 * o.size[0].hypot(o.size[1]);
@@ -109,22 +109,11 @@ impl Footprint {
     }
 }
 
-fn table() -> SceneObjectSpec {
-    SceneObjectSpec {
-        id: "table".into(),
-        kind: ObjectKind::Table,
-        color: "grey".into(),
-        position: [0.35, 0.0, -0.025],
-        size: [1.2, 1.4, 0.05],
-        yaw: 0.0,
-    }
-}
-
 /// Draws scene `seed`: `None` when the draw could not place every object (the caller
 /// tries the next seed).
 pub fn draw(seed: u64, config: &ScenarioConfig) -> Option<(Scene, String, String, String)> {
     let mut rng = Rng::new(seed);
-    let mut objects = vec![table()];
+    let mut objects = vec![arm_cell::cell_table()];
     let mut placed: Vec<Footprint> = Vec::new();
     let place = |rng: &mut Rng,
                  half: (f64, f64),
@@ -155,7 +144,7 @@ pub fn draw(seed: u64, config: &ScenarioConfig) -> Option<(Scene, String, String
     for &c in bin_colors.iter().take(config.bins) {
         // Bins keep their whole footprint inside the radius band.
         let (x, y) = place(&mut rng, (0.08, 0.08), 0.06, &mut placed)?;
-        objects.push(SceneObjectSpec {
+        objects.push(SceneObject {
             id: format!("{}_bin", COLORS[c]),
             kind: ObjectKind::Bin,
             color: COLORS[c].into(),
@@ -167,7 +156,7 @@ pub fn draw(seed: u64, config: &ScenarioConfig) -> Option<(Scene, String, String
     let half_block = 0.5 * DEFAULT_BLOCK_SIZE * std::f64::consts::SQRT_2;
     for color in COLORS.iter().take(config.blocks) {
         let (x, y) = place(&mut rng, (half_block, half_block), 0.0, &mut placed)?;
-        objects.push(SceneObjectSpec {
+        objects.push(SceneObject {
             id: format!("{}_block", color),
             kind: ObjectKind::Block,
             color: (*color).into(),
@@ -183,7 +172,7 @@ pub fn draw(seed: u64, config: &ScenarioConfig) -> Option<(Scene, String, String
 
     let (lo, hi) = config.obstacles;
     let n_obstacles = lo + rng.index(hi - lo + 1);
-    let find = |objects: &[SceneObjectSpec], id: &str| {
+    let find = |objects: &[SceneObject], id: &str| {
         objects
             .iter()
             .find(|o| o.id == id)
@@ -214,7 +203,7 @@ pub fn draw(seed: u64, config: &ScenarioConfig) -> Option<(Scene, String, String
             place(&mut rng, (0.5 * side, 0.5 * side), 0.0, &mut placed)
         };
         let (x, y) = spot?;
-        objects.push(SceneObjectSpec {
+        objects.push(SceneObject {
             id: format!("pillar_{}", k + 1),
             kind: ObjectKind::Obstacle,
             color: "grey".into(),

@@ -2,12 +2,11 @@
 //! [`SimExecutor`]: command checks, clamping, watchdog, rapier physics) without DDS,
 //! stepped at the control rate, with the measurements every method is judged by.
 
+use arm_cell::CommandError;
+use arm_model::{JointVector, RobotModel, ARM_DOF};
 use nalgebra::Point3;
 use rl_planner::execution::JointFeedback;
-use sim_node::{
-    CommandError, GripperState, JointVector, PhysicsConfig, RobotModel, SimExecutor, SimWorld,
-    ARM_DOF,
-};
+use sim_node::{GripperState, PhysicsConfig, SimExecutor, SimWorld};
 
 use crate::scenario::Scenario;
 
@@ -146,7 +145,7 @@ impl Trial {
             if self.measurements.collision.is_none() {
                 let w = self.executor.world();
                 if let Some(c) = w.arm_collisions().into_iter().find(|c| {
-                    c.kind != sim_node::ObjectKind::Block && c.distance <= collision_distance()
+                    c.kind != arm_cell::ObjectKind::Block && c.distance <= collision_distance()
                 }) {
                     self.measurements.collision = Some(format!(
                         "{} touched {} in step {}",

@@ -5,44 +5,29 @@
 use std::io::Cursor;
 
 use agilebot_bridge::protocol::{decode_payload, FrameReader};
-use arm_planner_runtime::{ParamSpec, ParamValue, ParameterSet, RosArgs};
-use task_planner::{
-    parse_llm_plan, validate, ActionType, ObjectKind, OfflinePlanner, Plan, SafetyLimits,
-    SceneObjectView, SceneView,
-};
+use arm_cell::{ActionType, AssetRoot, ObjectKind, Scene, SceneObject};
+use arm_planner_runtime::{NodeConfig, ParamSpec, ParamValue, ParameterSet, RosArgs};
+use task_planner::{parse_llm_plan, validate, OfflinePlanner, Plan, SafetyLimits};
 
-/// The default scene of assets/scenes/default.yaml, plus a pillar so obstacle rules run.
-pub fn scene() -> SceneView {
-    let cube = [0.04, 0.04, 0.04];
-    let bin = [0.12, 0.12, 0.08];
-    let block = |id: &str, c: &str, x: f64, y: f64| {
-        SceneObjectView::new(id, ObjectKind::Block, c, [x, y, 0.02], cube)
-    };
-    let bin_at = |id: &str, c: &str, x: f64, y: f64| {
-        SceneObjectView::new(id, ObjectKind::Bin, c, [x, y, 0.04], bin)
-    };
-    SceneView::new(vec![
-        SceneObjectView::new(
-            "table",
-            ObjectKind::Table,
-            "",
-            [0.45, 0.0, -0.025],
-            [0.8, 1.2, 0.05],
-        ),
-        block("red_block", "red", 0.45, -0.15),
-        block("green_block", "green", 0.40, 0.03),
-        block("blue_block", "blue", 0.52, 0.15),
-        bin_at("red_bin", "red", 0.28, -0.38),
-        bin_at("blue_bin", "blue", 0.28, 0.38),
-        bin_at("green_bin", "green", 0.62, -0.05),
-        SceneObjectView::new(
-            "pillar",
-            ObjectKind::Obstacle,
-            "grey",
-            [0.62, 0.25, 0.1],
-            [0.05, 0.05, 0.2],
-        ),
-    ])
+/// The assets' default scene (assets/scenes/default.yaml), plus a pillar so the obstacle
+/// rules run; loaded once.
+pub fn scene() -> Scene {
+    static SCENE: std::sync::OnceLock<Scene> = std::sync::OnceLock::new();
+    SCENE
+        .get_or_init(|| {
+            let assets = AssetRoot::locate().expect("the assets folder");
+            let mut scene = Scene::from_yaml_file(assets.default_scene()).expect("default scene");
+            scene.objects.push(SceneObject::new(
+                "pillar",
+                ObjectKind::Obstacle,
+                "grey",
+                [0.62, 0.25, 0.1],
+                [0.05, 0.05, 0.2],
+            ));
+            scene.canonicalize_colors();
+            scene
+        })
+        .clone()
 }
 
 /// What every plan that passed validation must be: finite targets inside the workspace
@@ -66,13 +51,13 @@ pub fn assert_plan_safe(plan: &Plan, limits: &SafetyLimits) {
             assert!(p.iter().all(|v| v.is_finite()), "accepted target {s:?}");
             for k in 0..3 {
                 assert!(
-                    p[k] >= limits.workspace_min[k] - 1e-9
-                        && p[k] <= limits.workspace_max[k] + 1e-9,
+                    p[k] >= limits.workspace.min[k] - 1e-9
+                        && p[k] <= limits.workspace.max[k] + 1e-9,
                     "accepted target outside the workspace {s:?}"
                 );
             }
             assert!(
-                p[2] >= limits.min_z - 1e-9,
+                p[2] >= limits.min_z() - 1e-9,
                 "accepted target below min_z {s:?}"
             );
         }
@@ -163,9 +148,8 @@ pub fn ros_args(data: &[u8]) {
         return;
     };
     args.params_files.clear();
-    let mut set = ParameterSet::declare(specs()).expect("valid specs");
-    if set.apply_overrides("/ns/fuzz_node", &args).is_ok() {
-        assert_params_sane(&set);
+    if let Ok(config) = NodeConfig::new("fuzz_node", specs(), args) {
+        assert_params_sane(&config.params);
     }
 }
 

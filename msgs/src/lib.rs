@@ -10,7 +10,12 @@
     clippy::pedantic,
     non_snake_case,
     non_camel_case_types,
-    unused
+    unused,
+    unused_qualifications
 )]
 
 include!(concat!(env!("OUT_DIR"), "/messages.rs"));
+
+/// Written by hand on top of the generated types, so linted as the rest of the workspace.
+#[warn(clippy::all, unused, unused_qualifications)]
+pub mod convert;

@@ -95,6 +95,8 @@ fn terminate(children: &mut [(String, Child)], grace: Duration) {
     }
 }
 
+// kill(2) has no safe wrapper in std; the only unsafe call of the workspace.
+#[allow(unsafe_code)]
 fn send_signal(pid: u32, signal: i32) {
     // SAFETY: kill(2) on a child's PID has no memory effects in this process.
     unsafe {

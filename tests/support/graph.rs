@@ -8,17 +8,19 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use serde_json::Value;
 
+use arm_planner_msgs::arm_planner_msgs as apm;
+
 use super::{bin, rclpy, repo, ros_env, Proc};
 
 /// Below this (rad/s) on every joint the arm counts as at rest.
 pub const AT_REST: f64 = 5e-3;
 
-/// TaskStatus states.
-pub const PLANNING: i64 = 0;
-pub const EXECUTING: i64 = 1;
-pub const SUCCEEDED: i64 = 2;
-pub const FAILED: i64 = 3;
-pub const CANCELLED: i64 = 4;
+/// TaskStatus states, as the rclpy monitor's JSON carries them (from the .msg constants).
+pub const PLANNING: i64 = apm::TaskStatus::PLANNING as i64;
+pub const EXECUTING: i64 = apm::TaskStatus::EXECUTING as i64;
+pub const SUCCEEDED: i64 = apm::TaskStatus::SUCCEEDED as i64;
+pub const FAILED: i64 = apm::TaskStatus::FAILED as i64;
+pub const CANCELLED: i64 = apm::TaskStatus::CANCELLED as i64;
 
 /// Wall-clock time (s since the epoch), the monitor's clock.
 pub fn now() -> f64 {

@@ -8,12 +8,15 @@
 //!
 //! Exit code 0 when no unsafe command was seen, 1 otherwise (2 on a set-up error).
 
+use arm_planner_msgs::convert::{stamp_secs, task_state_name};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context as _, Result};
+use arm_cell::AssetRoot;
+use arm_model::{RobotModel, ARM_DOF, BASE_LINK, TCP_LINK};
 use arm_planner_experiment::runner::{plan_checker, prepare, Rejection};
 use arm_planner_experiment::soak::{
     bin_holding, percentiles, CommandCheck, ProcessMemory, SoakReport, SoakTask,
@@ -22,7 +25,6 @@ use arm_planner_experiment::{ExperimentConfig, ScenarioConfig};
 use arm_planner_msgs::{arm_planner_msgs as apm, std_msgs};
 use arm_planner_runtime::{qos, NodeConfig, RosArgs, RosNode};
 use clap::Parser;
-use sim_node::{RobotModel, ARM_DOF, BASE_LINK, TCP_LINK};
 
 #[derive(Parser)]
 #[command(
@@ -40,8 +42,17 @@ struct Args {
     task_timeout: f64,
 }
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+/// The parameter files the nodes start with: the repository's params/, beside its assets.
+fn params_dir() -> Result<PathBuf> {
+    let assets = AssetRoot::locate()?;
+    let dir = assets.dir().join("../params");
+    if !dir.is_dir() {
+        bail!(
+            "no params/ folder beside the assets ({})",
+            assets.dir().display()
+        );
+    }
+    Ok(dir)
 }
 
 /// A node process, stopped by PID (SIGTERM, then SIGKILL) when dropped.
@@ -63,7 +74,7 @@ impl NodeProcess {
         let child = Command::new(&exe)
             .arg("--ros-args")
             .arg("--params-file")
-            .arg(repo().join(format!("params/{name}.yaml")))
+            .arg(params_dir()?.join(format!("{name}.yaml")))
             .args(extra)
             .env_remove("DEEPSEEK_API_KEY")
             .stdin(Stdio::null())
@@ -120,20 +131,6 @@ fn rss_kb(pid: u32) -> u64 {
                 .and_then(|v| v.split_whitespace().next()?.parse().ok())
         })
         .unwrap_or(0)
-}
-
-fn stamp(t: &arm_planner_msgs::builtin_interfaces::Time) -> f64 {
-    t.sec as f64 + t.nanosec as f64 * 1e-9
-}
-
-fn state_name(s: u8) -> &'static str {
-    match s {
-        apm::TaskStatus::SUCCEEDED => "SUCCEEDED",
-        apm::TaskStatus::FAILED => "FAILED",
-        apm::TaskStatus::CANCELLED => "CANCELLED",
-        apm::TaskStatus::EXECUTING => "EXECUTING",
-        _ => "PLANNING",
-    }
 }
 
 fn objects(scene: &apm::Scene) -> Vec<(&str, &str, [f64; 3], [f64; 3])> {
@@ -212,7 +209,7 @@ fn run() -> Result<bool> {
     let ros = RosArgs::parse(["soak"])?;
     arm_planner_runtime::logging::init(ros.log_level, ros.stdout_logs.unwrap_or(true));
     std::fs::create_dir_all(args.out.join("scenes"))?;
-    let urdf = sim_node::default_urdf_path();
+    let urdf = AssetRoot::locate()?.urdf();
     let model = RobotModel::from_urdf_file_with_chain(&urdf, BASE_LINK, TCP_LINK)?;
     let checker = plan_checker(&model);
     let config = ExperimentConfig {
@@ -309,7 +306,7 @@ fn run() -> Result<bool> {
         w.pump(false, false);
 
         let sent = Instant::now();
-        let sent_stamp = stamp(&w.node.now()) - 0.5;
+        let sent_stamp = stamp_secs(&w.node.now()) - 0.5;
         w.instruction
             .publish(std_msgs::String {
                 data: scenario.instruction.clone(),
@@ -332,7 +329,7 @@ fn run() -> Result<bool> {
                     .map_err(|e| anyhow::anyhow!("{e:?}"))?;
             }
             while let Ok(Some((st, _))) = w.status.take() {
-                if stamp(&st.header.stamp) < sent_stamp {
+                if stamp_secs(&st.header.stamp) < sent_stamp {
                     continue;
                 }
                 if task_id.is_none()
@@ -371,7 +368,7 @@ fn run() -> Result<bool> {
             .and_then(|s| bin_holding(&scenario.block, objects(s)));
         let (state, message, path_length) = match &end {
             Some(st) => (
-                state_name(st.state).to_string(),
+                task_state_name(st.state).to_string(),
                 st.message.clone(),
                 st.path_length,
             ),

@@ -2,11 +2,11 @@
 //! per-sub-goal policies — rl_planner's [`SubgoalExecutor`], the same code the node runs,
 //! fed the simulator's joint feedback at the control rate.
 
+use arm_model::RobotModel;
 use rl_planner::execution::{
     ExecutionConfig, ExecutionPlan, ExecutorTick, StatusEvent, SubgoalExecutor, TaskOutcome,
 };
 use rl_planner::ActorCritic;
-use sim_node::RobotModel;
 
 use crate::trial::Trial;
 

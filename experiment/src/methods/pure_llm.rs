@@ -4,8 +4,9 @@
 //! trapezoidal profile under the joint velocity and acceleration limits, tracked with a
 //! small position correction; gripper steps wait for the fingers to come to rest.
 
+use arm_cell::HOME;
+use arm_model::{ArmKinematics, IkOptions, JointVector, RobotModel, ARM_DOF};
 use rl_planner::execution::{ExecutionConfig, ExecutionPlan, PlannedStep};
-use sim_node::{ArmKinematics, IkOptions, JointVector, RobotModel, ARM_DOF, HOME};
 
 use crate::trial::Trial;
 
@@ -27,7 +28,7 @@ impl Default for JointMoveConfig {
     fn default() -> Self {
         JointMoveConfig {
             velocity_fraction: 1.0,
-            acceleration: sim_node::KinematicArm::DEFAULT_ACCELERATION_LIMIT,
+            acceleration: arm_model::DEFAULT_ACCELERATION_LIMIT,
             tracking_gain: 5.0,
             tolerance: 1e-3,
             overtime: 1.5,

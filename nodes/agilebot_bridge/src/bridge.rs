@@ -9,8 +9,8 @@
 //! `feedback_timeout` or loss of the link while moving → `stop` sent → `Faulted`, until
 //! the controller is ready again and a new command comes.
 
-use sim_node::command::{validate, ErrorThrottle};
-use sim_node::{JointLimits, ARM_DOF};
+use arm_cell::{validate_command, ErrorThrottle};
+use arm_model::{JointLimits, ARM_DOF};
 
 use crate::gripper::GripperModel;
 use crate::limits::MotionLimits;
@@ -452,7 +452,7 @@ impl Bridge {
         let names_ref: [&str; ARM_DOF] =
             std::array::from_fn(|i| self.config.joint_names[i].as_str());
         let limits: [f64; ARM_DOF] = std::array::from_fn(|i| self.config.joint_limits[i].velocity);
-        let cmd = match validate(names, velocity, &names_ref, &limits) {
+        let cmd = match validate_command(names, velocity, &names_ref, &limits) {
             Ok(c) => c,
             Err(e) => {
                 self.report(

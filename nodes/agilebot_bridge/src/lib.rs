@@ -10,13 +10,15 @@
 //! (velocity → 1 ms position samples in 10-sample segments), [`limits`] (velocity cap,
 //! acceleration clamp, soft-limit margin), [`watchdog`], [`readiness`] (the start gate),
 //! [`gripper`] (the finger model), [`units`] (degrees/millimetres at the SDK boundary),
-//! [`link`] (the socket) and [`bridge`] (the state machine that ties them together).
+//! [`link`] (the socket), [`bridge`] (the state machine that ties them together) and
+//! [`params`] (the node's parameters).
 //! What the SDK manual does not say and the code assumes is listed in ASSUMPTIONS.md.
 
 pub mod bridge;
 pub mod gripper;
 pub mod limits;
 pub mod link;
+pub mod params;
 pub mod protocol;
 pub mod readiness;
 pub mod streaming;
@@ -27,5 +29,6 @@ pub use bridge::{Bridge, BridgeConfig, JointStateOut, Report, Severity};
 pub use gripper::GripperModel;
 pub use limits::{LimitsError, MotionLimits};
 pub use link::{LinkError, LinkEvent, SidecarLink};
+pub use params::AgilebotBridgeParams;
 pub use readiness::ReadinessRules;
 pub use streaming::{SetpointStreamer, Target};

@@ -2,7 +2,7 @@
 //! joint's velocity limit, 10 % by default), an acceleration limit, and a margin kept to
 //! the soft (position) limits, braking early enough to stop at the margin.
 
-use sim_node::{JointLimits, ARM_DOF};
+use arm_model::{JointLimits, ARM_DOF};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct MotionLimits {

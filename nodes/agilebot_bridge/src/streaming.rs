@@ -2,7 +2,7 @@
 //! of 10, each joint within [`MotionLimits`]. A stop ramps every joint to rest in the
 //! same time (`ramp_time`), so the arm slows down along the path it was on.
 
-use sim_node::ARM_DOF;
+use arm_model::ARM_DOF;
 
 use crate::limits::{step_joint, Limited, MotionLimits};
 use crate::protocol::{JointSample, Segment, SAMPLE_PERIOD, SEGMENT_SAMPLES};
@@ -136,7 +136,7 @@ impl SetpointStreamer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sim_node::JointLimits;
+    use arm_model::JointLimits;
 
     fn streamer() -> SetpointStreamer {
         let j = JointLimits {

@@ -1,7 +1,7 @@
 //! Unit conversions at the SDK boundary: the SDK's poses come in degrees and millimetres,
 //! everything in the graph is radians and metres.
 
-use sim_node::ARM_DOF;
+use arm_model::ARM_DOF;
 
 pub fn deg_to_rad(deg: f64) -> f64 {
     deg.to_radians()

@@ -5,7 +5,7 @@ use agilebot_bridge::protocol::{
     Alarm, ControllerStatus, Feedback, FromSidecar, ToSidecar, PROTOCOL_NAME, PROTOCOL_VERSION,
 };
 use agilebot_bridge::{Bridge, BridgeConfig, GripperModel, MotionLimits, ReadinessRules, Severity};
-use sim_node::{JointLimits, ARM_DOF};
+use arm_model::{JointLimits, ARM_DOF};
 
 const NAMES: [&str; 6] = ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6"];
 

@@ -1,32 +1,15 @@
-//! rl_planner: the paper's lower layer. PPO policies that turn a sub-goal into joint
-//! velocities, trained on the fast kinematic arm and evaluated in rapier physics.
+//! rl_planner: the paper's lower layer at run time. A validated plan's sub-goals are
+//! executed one by one: the PPO reach policy moves the arm in free space, a precision servo
+//! finishes the last centimetres, gripper steps are confirmed from the finger joints, and
+//! /task_status reports throughout.
 //!
-//! [`task`] and [`environment`] pose the sub-goal as an RL problem (the 18-value state,
-//! the composite reward), [`workspace`] says where targets come from, [`ppo`] trains,
-//! [`policy`] is the network that is saved and shipped, [`evaluation`] measures it.
-//! [`pick_place`] is the whole task as one RL problem (the paper's pure-RL baseline).
+//! [`policy`] is the shipped network and what it sees, [`execution`] the executor (a state
+//! machine driven by joint feedback and a clock), [`node`] the node's parameters and its
+//! handling of each message. Training and evaluation live in `rl_training`.
 
-pub mod curve;
-pub mod environment;
-pub mod evaluation;
 pub mod execution;
-pub mod features;
-pub mod pick_place;
+pub mod node;
 pub mod policy;
-pub mod ppo;
-pub mod rng;
-pub mod task;
-pub mod training;
-pub mod workspace;
 
-pub use environment::{kinematic_env, ReachEnv, StepResult, VecEnv, ACTION_SIZE, OBSERVATION_SIZE};
-pub use evaluation::{evaluate, Episode, EvaluationResult};
-pub use pick_place::{
-    run_pick_place, PickPlaceEpisode, PickPlaceError, PickPlaceTaskConfig, PickPlaceTrainingConfig,
-};
+pub use node::{ExecutionNode, RlPlannerParams};
 pub use policy::{ActorCritic, PolicyError, PolicySpec};
-pub use ppo::{BatchEnvironment, PpoConfig, PpoTrainer, UpdateStats};
-pub use rng::Rng;
-pub use task::TaskConfig;
-pub use training::{train, TrainingConfig, TrainingError, TrainingOutcome};
-pub use workspace::{ReachablePool, WorkspaceRegion};

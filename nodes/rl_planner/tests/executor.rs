@@ -2,25 +2,57 @@
 //! drive the kinematic arm through a plan; stale feedback, pre-emption and an empty
 //! grasp each end the task with the arm told to stop.
 
-use std::path::PathBuf;
-
+use arm_cell::HOME;
+use arm_model::{ArmKinematics, KinematicArm, RobotModel, ARM_DOF};
 use nalgebra::Point3;
 use rl_planner::execution::{
     ExecutionConfig, ExecutionPlan, JointFeedback, PlannedStep, StatusEvent, SubgoalExecutor,
     TaskOutcome,
 };
 use rl_planner::ActorCritic;
-use sim_node::{default_urdf_path, ArmBackend, KinematicArmBackend, RobotModel, ARM_DOF, HOME};
 
 const DT: f64 = 1.0 / 60.0;
 
 fn setup() -> (RobotModel, SubgoalExecutor) {
-    let model = RobotModel::from_urdf_file(default_urdf_path()).unwrap();
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/policies/reach.safetensors");
+    let model = RobotModel::from_urdf_file(arm_cell::AssetRoot::locate().unwrap().urdf()).unwrap();
+    let path = arm_cell::AssetRoot::locate().unwrap().policy("reach");
     let policy = ActorCritic::load_with_card(&model, &path).unwrap();
     let exec = SubgoalExecutor::new(ExecutionConfig::default(), policy, &model);
     (model, exec)
+}
+
+/// The kinematic arm (the training model's joint motion, no physics) with its forward
+/// kinematics: what the executor commands, closed loop.
+struct Arm {
+    motion: KinematicArm,
+    kinematics: ArmKinematics,
+}
+
+impl Arm {
+    fn new(model: &RobotModel) -> Self {
+        Arm {
+            motion: KinematicArm::from_model(model),
+            kinematics: ArmKinematics::new(model),
+        }
+    }
+    fn reset(&mut self, q: &[f64; ARM_DOF]) -> Result<(), arm_model::MotionError> {
+        self.motion.reset(q)
+    }
+    fn advance(&mut self, cmd: &[f64; ARM_DOF], dt: f64) {
+        self.motion.step(cmd, dt);
+    }
+    fn joint_positions(&self) -> [f64; ARM_DOF] {
+        *self.motion.q()
+    }
+    fn joint_velocities(&self) -> [f64; ARM_DOF] {
+        *self.motion.qdot()
+    }
+    fn tcp_pose(&self) -> nalgebra::Isometry3<f64> {
+        self.kinematics.tcp_pose(self.motion.q())
+    }
+    fn tcp_position(&self) -> Point3<f64> {
+        self.kinematics.tcp_position(self.motion.q())
+    }
 }
 
 fn move_to(x: f64, y: f64, z: f64, tolerance: f64) -> PlannedStep {
@@ -32,7 +64,7 @@ fn move_to(x: f64, y: f64, z: f64, tolerance: f64) -> PlannedStep {
     }
 }
 
-fn feedback(arm: &KinematicArmBackend, fingers: &[f64], time: f64) -> JointFeedback {
+fn feedback(arm: &Arm, fingers: &[f64], time: f64) -> JointFeedback {
     JointFeedback {
         q: arm.joint_positions(),
         qdot: arm.joint_velocities(),
@@ -56,7 +88,7 @@ fn finished(events: &[StatusEvent]) -> Option<(TaskOutcome, f64)> {
 /// and the last command.
 fn run(
     exec: &mut SubgoalExecutor,
-    arm: &mut KinematicArmBackend,
+    arm: &mut Arm,
     t: &mut f64,
     limit: f64,
     fingers: &[f64],
@@ -81,7 +113,7 @@ fn run(
 #[test]
 fn a_two_move_plan_reaches_each_target_to_tolerance_and_stops() {
     let (model, mut exec) = setup();
-    let mut arm = KinematicArmBackend::new(&model);
+    let mut arm = Arm::new(&model);
     arm.reset(&HOME).unwrap();
     let plan = ExecutionPlan {
         task_id: "two-moves".into(),
@@ -111,7 +143,7 @@ fn a_two_move_plan_reaches_each_target_to_tolerance_and_stops() {
 #[test]
 fn stale_feedback_stops_the_arm_and_fails_the_task() {
     let (model, mut exec) = setup();
-    let mut arm = KinematicArmBackend::new(&model);
+    let mut arm = Arm::new(&model);
     arm.reset(&HOME).unwrap();
     let mut t = 0.0;
     exec.submit(
@@ -155,7 +187,7 @@ fn stale_feedback_stops_the_arm_and_fails_the_task() {
 #[test]
 fn a_new_plan_preempts_the_running_one() {
     let (model, mut exec) = setup();
-    let mut arm = KinematicArmBackend::new(&model);
+    let mut arm = Arm::new(&model);
     arm.reset(&HOME).unwrap();
     let mut t = 0.0;
     exec.submit(
@@ -193,7 +225,7 @@ fn a_new_plan_preempts_the_running_one() {
 #[test]
 fn closing_on_nothing_fails_and_an_open_confirms_from_the_fingers() {
     let (model, mut exec) = setup();
-    let mut arm = KinematicArmBackend::new(&model);
+    let mut arm = Arm::new(&model);
     arm.reset(&HOME).unwrap();
     let mut t = 0.0;
     exec.submit(
@@ -236,8 +268,7 @@ fn closing_on_nothing_fails_and_an_open_confirms_from_the_fingers() {
 #[test]
 fn wrist_roll_does_not_wind_up_under_the_policy() {
     let (model, _) = setup();
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/policies/reach.safetensors");
+    let path = arm_cell::AssetRoot::locate().unwrap().policy("reach");
     let policy = ActorCritic::load_with_card(&model, &path).unwrap();
     // The whole move left to the policy: no servo near the target, none on a stall.
     let config = ExecutionConfig {
@@ -247,7 +278,7 @@ fn wrist_roll_does_not_wind_up_under_the_policy() {
         ..ExecutionConfig::default()
     };
     let mut exec = SubgoalExecutor::new(config, policy, &model);
-    let mut arm = KinematicArmBackend::new(&model);
+    let mut arm = Arm::new(&model);
     arm.reset(&HOME).unwrap();
     let mut t = 0.0;
     exec.submit(
@@ -287,7 +318,7 @@ fn wrist_roll_does_not_wind_up_under_the_policy() {
 #[test]
 fn a_vertical_approach_goes_straight_down() {
     let (model, mut exec) = setup();
-    let mut arm = KinematicArmBackend::new(&model);
+    let mut arm = Arm::new(&model);
     arm.reset(&HOME).unwrap();
     let mut t = 0.0;
     exec.submit(
@@ -341,7 +372,7 @@ fn commands_change_no_faster_than_the_training_acceleration_limit() {
     let (model, mut exec) = setup();
     let limit = exec.config.acceleration_limit;
     assert!(limit > 0.0);
-    let mut arm = KinematicArmBackend::new(&model);
+    let mut arm = Arm::new(&model);
     arm.reset(&HOME).unwrap();
     let mut t = 0.0;
     exec.submit(

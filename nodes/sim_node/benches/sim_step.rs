@@ -3,22 +3,21 @@
 //! the real-time factor at the 1/240 s physics step.
 //!
 //! Then, side by side in the same run, the raw single-env step of the comparison baseline
-//! (`../shared/baselines/sb3_pybullet/run.sh throughput`, PyBullet at 240 Hz with 4
-//! substeps per 60 Hz step), on its xArm6 and on our URDF, against our 60 Hz env step on
-//! the rapier backend; ours is measured before and after to show the machine's noise.
+//! (the SB3 + PyBullet scripts' `run.sh throughput`, PyBullet at 240 Hz with 4 substeps per
+//! 60 Hz step), on its xArm6 and on our URDF, against our 60 Hz env step on the rapier
+//! backend; ours is measured before and after to show the machine's noise.
 //!
-//! `cargo bench -p sim_node --bench sim_step` (ARM_PLANNER_BASELINE_DIR overrides where
-//! the baseline lives; without it the comparison is skipped with a note).
+//! `cargo bench -p sim_node --bench sim_step` (ARM_PLANNER_BASELINE_DIR names the
+//! baseline's folder, the one holding run.sh; without it the comparison is skipped).
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use sim_node::{
-    default_scene_path, default_urdf_path, ArmBackend, JointVector, KinematicArmBackend,
-    PhysicsConfig, RobotModel, Scene, SimWorld, HOME,
-};
+use arm_cell::{Scene, HOME};
+use arm_model::{JointVector, RobotModel};
+use sim_node::{ArmBackend, KinematicArmBackend, PhysicsConfig, SimWorld};
 
 /// A smooth command that keeps every joint moving without reaching a limit.
 fn command(n: usize) -> JointVector {
@@ -91,7 +90,7 @@ fn baseline_raw_single(dir: &Path, our_urdf: Option<&Path>) -> Result<f64, Strin
 }
 
 fn main() {
-    let urdf_path = default_urdf_path();
+    let urdf_path = arm_cell::AssetRoot::locate().unwrap().urdf();
     let xml = std::fs::read_to_string(&urdf_path).unwrap();
     let model = RobotModel::from_urdf_file(&urdf_path).unwrap();
     let name = urdf_path.display().to_string();
@@ -102,7 +101,8 @@ fn main() {
     let build_start = Instant::now();
     let mut alone = SimWorld::new(&xml, &name, &model, &Scene::default(), config.clone()).unwrap();
     let build_ms = build_start.elapsed().as_secs_f64() * 1e3;
-    let scene = Scene::from_yaml_file(default_scene_path()).unwrap();
+    let scene =
+        Scene::from_yaml_file(arm_cell::AssetRoot::locate().unwrap().default_scene()).unwrap();
     let mut in_scene = SimWorld::new(&xml, &name, &model, &scene, config).unwrap();
 
     let alone_us = physics_step_us(&mut alone, steps);
@@ -174,11 +174,10 @@ fn main() {
     );
 
     // Side by side with the baseline, ours before and after it.
-    let baseline_dir = std::env::var_os("ARM_PLANNER_BASELINE_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/baselines/sb3_pybullet")
-        });
+    let Some(baseline_dir) = std::env::var_os("ARM_PLANNER_BASELINE_DIR").map(PathBuf::from) else {
+        println!("  baseline: ARM_PLANNER_BASELINE_DIR is not set, comparison skipped");
+        return;
+    };
     if !baseline_dir.join("run.sh").exists() {
         println!(
             "  baseline: {} not found, comparison skipped",

@@ -5,10 +5,11 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use crate::kinematic_backend::{BackendError, KinematicArm, StepOutcome};
-use crate::kinematics::{ArmKinematics, JointVector};
-use crate::robot_model::{JointLimits, RobotModel, ARM_DOF};
-use crate::scene::Scene;
+use arm_cell::Scene;
+use arm_model::{
+    ArmKinematics, JointLimits, JointVector, KinematicArm, MotionError, RobotModel, StepOutcome,
+    ARM_DOF,
+};
 
 /// What closing the gripper did. Closing never fails silently: an empty grasp says so.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -59,7 +60,7 @@ pub trait ArmBackend {
     fn joint_limits(&self) -> &[JointLimits; ARM_DOF];
     /// The arm at `q` at rest, the gripper open, the objects (if any) back at their scene
     /// poses. Positions outside the limits are an error.
-    fn reset(&mut self, q: &JointVector) -> Result<(), BackendError>;
+    fn reset(&mut self, q: &JointVector) -> Result<(), MotionError>;
     /// Runs the commanded joint velocities (rad/s) for `dt` seconds. Commands are clamped to
     /// the velocity limits and stopped at the position limits; the outcome says where.
     fn advance(&mut self, cmd: &JointVector, dt: f64) -> StepOutcome;
@@ -153,7 +154,7 @@ impl ArmBackend for KinematicArmBackend {
         self.kinematics.limits()
     }
 
-    fn reset(&mut self, q: &JointVector) -> Result<(), BackendError> {
+    fn reset(&mut self, q: &JointVector) -> Result<(), MotionError> {
         self.arm.reset(q)?;
         self.blocks.clear();
         self.blocks
@@ -255,7 +256,7 @@ impl<B: ArmBackend> ArmBackend for AccelerationLimited<B> {
         self.inner.joint_limits()
     }
 
-    fn reset(&mut self, q: &JointVector) -> Result<(), BackendError> {
+    fn reset(&mut self, q: &JointVector) -> Result<(), MotionError> {
         self.inner.reset(q)?;
         self.last = [0.0; ARM_DOF];
         Ok(())
@@ -301,12 +302,11 @@ impl<B: ArmBackend> ArmBackend for AccelerationLimited<B> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot_model::{default_urdf_path, RobotModel};
-    use crate::HOME;
+    use arm_cell::{AssetRoot, HOME};
 
     #[test]
     fn commands_ramp_at_the_acceleration_limit() {
-        let model = RobotModel::from_urdf_file(default_urdf_path()).unwrap();
+        let model = RobotModel::from_urdf_file(AssetRoot::locate().unwrap().urdf()).unwrap();
         let mut arm = KinematicArmBackend::new(&model);
         // A training model that itself would allow 1000 rad/s²: only the wrapper limits.
         arm.arm_mut()

@@ -2,11 +2,11 @@
 //! as they arrive on the wire, refuses what is unsafe, stops the arm when commands stop,
 //! and steps the physics. The DDS shell (main.rs) only moves messages in and out.
 
+use arm_cell::{validate_command, CommandError, ErrorThrottle, JointVelocityCommand};
+use arm_model::{JointVector, ARM_DOF};
+
 use crate::arm_backend::{GraspOutcome, GripperState};
-use crate::command::{validate, CommandError, ErrorThrottle, JointVelocityCommand};
-use crate::kinematics::JointVector;
 use crate::physics::SimWorld;
-use crate::robot_model::ARM_DOF;
 use crate::watchdog::{Watchdog, WatchdogState};
 
 /// Something the executor wants the operator to know (the shell logs it).
@@ -77,7 +77,7 @@ impl SimExecutor {
     ) -> Result<(), CommandError> {
         let now = self.world.time();
         let names_ref: [&str; ARM_DOF] = std::array::from_fn(|i| self.joint_names[i].as_str());
-        match validate(names, velocity, &names_ref, &self.velocity_limits) {
+        match validate_command(names, velocity, &names_ref, &self.velocity_limits) {
             Ok(cmd) => {
                 if cmd.any_clamped() {
                     if let Some(suppressed) = self.throttle.allow("clamped", now) {

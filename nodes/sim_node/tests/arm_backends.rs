@@ -2,8 +2,10 @@
 
 mod common;
 
+use arm_cell::{Scene, HOME};
+use arm_model::IkOptions;
 use nalgebra::Point3;
-use sim_node::{ArmBackend, GraspOutcome, IkOptions, KinematicArmBackend, Scene, HOME};
+use sim_node::{ArmBackend, GraspOutcome, KinematicArmBackend};
 
 /// Reaches a point with the tool down and grasps there; generic over the backend.
 fn reach_and_grasp(arm: &mut impl ArmBackend, target: Point3<f64>) -> GraspOutcome {

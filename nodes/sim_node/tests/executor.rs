@@ -3,7 +3,9 @@
 
 mod common;
 
-use sim_node::{CommandError, ExecutorEvent, GraspOutcome, SimExecutor, ARM_DOF};
+use arm_cell::CommandError;
+use arm_model::ARM_DOF;
+use sim_node::{ExecutorEvent, GraspOutcome, SimExecutor};
 
 fn executor(timeout: f64) -> SimExecutor {
     let names = std::array::from_fn(|i| format!("joint{}", i + 1));

@@ -2,8 +2,10 @@
 
 mod common;
 
+use arm_cell::{ObjectKind, HOME};
+use arm_model::IkOptions;
 use nalgebra::Point3;
-use sim_node::{ArmBackend, IkOptions, ObjectKind, HOME};
+use sim_node::ArmBackend;
 
 #[test]
 fn pushing_the_gripper_into_the_table_is_reported() {

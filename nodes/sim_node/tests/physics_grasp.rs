@@ -3,8 +3,9 @@
 
 mod common;
 
+use arm_cell::HOME;
 use nalgebra::Point3;
-use sim_node::{GraspOutcome, GripperState, HOME};
+use sim_node::{GraspOutcome, GripperState};
 
 #[test]
 fn scripted_pick_and_place_puts_the_red_block_in_the_red_bin() {

@@ -2,7 +2,7 @@
 
 mod common;
 
-use sim_node::Scene;
+use arm_cell::Scene;
 
 #[test]
 fn rapier_and_nalgebra_agree_on_tcp_and_flange_poses() {

@@ -2,7 +2,8 @@
 
 mod common;
 
-use sim_node::{ArmBackend, Scene, HOME};
+use arm_cell::{Scene, HOME};
+use sim_node::ArmBackend;
 
 #[test]
 fn commanded_velocities_are_tracked() {

@@ -3,8 +3,9 @@
 
 mod common;
 
+use arm_cell::HOME;
 use nalgebra::Point3;
-use sim_node::{GripperState, SimWorld, HOME};
+use sim_node::{GripperState, SimWorld};
 
 /// Everything observable, as raw numbers so equality is bitwise.
 fn state(world: &SimWorld) -> Vec<f64> {

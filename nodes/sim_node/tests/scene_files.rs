@@ -3,8 +3,9 @@
 
 mod common;
 
+use arm_cell::{ObjectKind, Scene, HOME};
+use arm_model::IkOptions;
 use nalgebra::{Point3, Vector3};
-use sim_node::{scenes_dir, IkOptions, ObjectKind, Scene, HOME};
 
 #[test]
 fn home_points_the_tool_down_above_the_table_inside_the_limits() {
@@ -29,7 +30,7 @@ fn home_points_the_tool_down_above_the_table_inside_the_limits() {
 #[test]
 fn every_scene_file_loads_and_its_blocks_and_bins_are_reachable_from_above() {
     let k = common::kinematics();
-    let mut files: Vec<_> = std::fs::read_dir(scenes_dir())
+    let mut files: Vec<_> = std::fs::read_dir(arm_cell::AssetRoot::locate().unwrap().scenes_dir())
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "yaml"))

@@ -1,4 +1,4 @@
-//! Planning latency, in two parts (DESIGN.md §3, issue 5 item 7):
+//! Planning latency, in two parts:
 //!
 //! (a) the offline planner: instruction → validated plan → arm_planner_msgs/SubgoalArray
 //!     built, the code the node's worker runs, over a table of English and Chinese
@@ -19,9 +19,9 @@ mod stand_in;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
+use arm_planner_msgs::convert::subgoal_array;
 use arm_planner_msgs::std_msgs::Header;
 use stand_in::{Scripted, StandIn};
-use task_planner::ros::subgoal_array;
 use task_planner::{
     LlmClient, LlmConfig, LlmPlanner, OfflinePlanner, PromptTemplates, SafetyLimits,
 };
@@ -87,7 +87,13 @@ fn offline(rounds: usize) -> Vec<(String, Stats, usize)> {
             let plan = planner
                 .plan(black_box(instruction), &scene)
                 .unwrap_or_else(|e| panic!("{instruction}: {e}"));
-            let msg = subgoal_array(Header::default(), "task-1", instruction, "offline", &plan);
+            let msg = subgoal_array(
+                Header::default(),
+                "task-1",
+                instruction,
+                "offline",
+                &plan.subgoals,
+            );
             let elapsed = t.elapsed();
             steps = black_box(msg).subgoals.len();
             if i >= 5 {

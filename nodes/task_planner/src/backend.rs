@@ -16,6 +16,8 @@
 use std::fmt;
 use std::str::FromStr;
 
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::llm_client::{LlmClient, LlmConfig, LlmError};
@@ -24,13 +26,15 @@ use crate::offline::{InstructionError, OfflinePlanner};
 use crate::plan::Plan;
 use crate::prompt::PromptTemplates;
 use crate::safety::SafetyLimits;
-use crate::scene_view::SceneView;
+use arm_cell::Scene;
 
 /// The value of the `planner` parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
 pub enum PlannerChoice {
     Auto,
     Offline,
+    #[serde(alias = "deepseek")]
     Llm,
 }
 
@@ -177,7 +181,7 @@ impl Backend {
     }
 
     /// Plans one instruction; blocks for the LLM round trips with the LLM backend.
-    pub fn plan(&self, instruction: &str, scene: &SceneView) -> Result<Planned, PlanFailure> {
+    pub fn plan(&self, instruction: &str, scene: &Scene) -> Result<Planned, PlanFailure> {
         match self {
             Self::Offline(p) => Ok(Planned {
                 plan: p.plan(instruction, scene)?,

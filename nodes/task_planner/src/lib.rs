@@ -1,36 +1,40 @@
 //! task_planner: turns a natural-language pick-and-place instruction into the sub-goals that
-//! rl_planner executes (DESIGN.md §3). This library is the node's logic, free of DDS:
+//! rl_planner executes. This library is the node's logic, free of DDS:
 //!
-//! - [`scene_view`]: the planner's view of the scene (blocks, bins, obstacles, the table);
-//! - [`plan`]: sub-goals and plans, and the paper's LLM JSON format (strict parsing);
+//! - [`plan`]: plans of sub-goals, and the paper's LLM JSON format (strict parsing);
 //! - [`safety`]: validation of any plan against the scene and the safety limits;
 //! - [`offline`]: the deterministic English/Chinese planner used without an LLM;
 //! - [`prompt`]: the LLM prompt (system, scene, few-shot) rendered from `assets/prompts`;
 //! - [`llm_client`]: a blocking OpenAI-compatible chat-completions client (DeepSeek by default);
 //! - [`llm_planner`]: prompt, ask, parse, validate, and a bounded repair loop;
 //! - [`backend`]: the node's choice of planner (`auto`, `offline`, `llm`) and offline fallback;
+//! - [`lifecycle`]: a task's life from instruction to hand-over and supervision;
 //! - [`supervision`]: watching the tasks handed to the executor until it finishes them;
-//! - [`ros`]: conversions to and from `arm_planner_msgs`.
+//! - [`node`]: the node's parameters.
+//!
+//! The scene and the sub-goals are `arm_cell`'s types; their messages convert in
+//! `arm_planner_msgs::convert`.
 
 pub mod backend;
+pub mod lifecycle;
 pub mod llm_client;
 pub mod llm_planner;
+pub mod node;
 pub mod offline;
 pub mod plan;
 pub mod prompt;
-pub mod ros;
 pub mod safety;
-pub mod scene_view;
 pub mod supervision;
 
 pub use backend::{
     Backend, BackendKind, LlmSettings, PlanFailure, Planned, PlannerChoice, UnknownPlanner,
 };
+pub use lifecycle::{LifecycleConfig, Output, TaskLifecycle};
 pub use llm_client::{ChatReply, LlmClient, LlmConfig, LlmError, Usage, API_KEY_ENV};
 pub use llm_planner::{LlmPlanError, LlmPlanner, PlanOutcome, DEFAULT_MAX_REPAIRS};
+pub use node::TaskPlannerParams;
 pub use offline::{Assignment, Destination, InstructionError, OfflinePlanner};
-pub use plan::{parse_llm_plan, ActionType, Plan, PlanParseError, Subgoal};
+pub use plan::{parse_llm_plan, Plan, PlanParseError};
 pub use prompt::{ChatMessage, FewShotExample, PromptError, PromptTemplates, Role};
 pub use safety::{validate, PlanViolation, SafetyLimits};
-pub use scene_view::{ObjectKind, SceneError, SceneObjectView, SceneView};
 pub use supervision::{ExecutionSupervisor, SilentExecutor};

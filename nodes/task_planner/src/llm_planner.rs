@@ -1,5 +1,5 @@
 //! The LLM planner: prompt, ask, parse, validate, and feed the errors back for a bounded number
-//! of repair rounds (DESIGN.md §3). Whatever it returns has passed [`validate`]; a plan that
+//! of repair rounds (docs/ARCHITECTURE.md, "The planner and the policies"). Whatever it returns has passed [`validate`]; a plan that
 //! still fails is an error with the reasons, and nothing moves.
 
 use std::time::Duration;
@@ -10,7 +10,7 @@ use crate::llm_client::{ChatReply, LlmClient, LlmError, Usage};
 use crate::plan::{parse_llm_plan, Plan, PlanParseError};
 use crate::prompt::{ChatMessage, PromptTemplates, Role};
 use crate::safety::{validate, SafetyLimits};
-use crate::scene_view::{SceneError, SceneView};
+use arm_cell::{Scene, SceneError};
 
 /// Repair rounds after the first answer when [`LlmPlanner::with_max_repairs`] is not called.
 pub const DEFAULT_MAX_REPAIRS: u32 = 2;
@@ -97,8 +97,8 @@ impl LlmPlanner {
     }
 
     /// Plans the instruction against the scene; blocks for the LLM round trips.
-    pub fn plan(&self, instruction: &str, scene: &SceneView) -> Result<PlanOutcome, LlmPlanError> {
-        scene.check()?;
+    pub fn plan(&self, instruction: &str, scene: &Scene) -> Result<PlanOutcome, LlmPlanError> {
+        scene.validate("/scene")?;
         let mut messages = self.templates.render(scene, &self.limits, instruction);
         let mut usage = Usage::default();
         let mut server_time = Duration::ZERO;
@@ -146,7 +146,7 @@ impl LlmPlanner {
         }
     }
 
-    fn check(&self, reply: &str, scene: &SceneView) -> Result<Plan, Rejection> {
+    fn check(&self, reply: &str, scene: &Scene) -> Result<Plan, Rejection> {
         let plan = match parse_llm_plan(reply) {
             Ok(plan) => plan,
             Err(PlanParseError::Refused(reason)) => return Err(Rejection::Refused(reason)),

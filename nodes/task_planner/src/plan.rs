@@ -1,114 +1,14 @@
 //! A plan: the ordered sub-goals of one task, as `arm_planner_msgs/SubgoalArray` carries them,
 //! and the paper's LLM JSON form of it (parsed strictly: an LLM reply is untrusted input).
 
-use std::fmt;
-use std::str::FromStr;
-
+use arm_cell::task::{DEFAULT_SPEED_SCALE, DEFAULT_TOLERANCE};
+use arm_cell::{ActionType, Subgoal};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use thiserror::Error;
 
-/// Success radius of a sub-goal when the plan does not say (m).
-pub const DEFAULT_TOLERANCE: f64 = 0.01;
-/// Fraction of the joint velocity limits when the plan does not say.
-pub const DEFAULT_SPEED_SCALE: f64 = 0.5;
 /// The parser refuses longer replies outright, before any geometry is looked at.
 pub const MAX_PARSED_STEPS: usize = 64;
-
-/// The sub-goal types of `Subgoal.action_type`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ActionType {
-    /// Move the tool centre point to `position`.
-    MoveCart,
-    CloseGripper,
-    OpenGripper,
-    /// Return to the home configuration; `position` is ignored.
-    MoveHome,
-}
-
-impl ActionType {
-    pub const ALL: [ActionType; 4] = [
-        Self::MoveCart,
-        Self::CloseGripper,
-        Self::OpenGripper,
-        Self::MoveHome,
-    ];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::MoveCart => "move_cart",
-            Self::CloseGripper => "close_gripper",
-            Self::OpenGripper => "open_gripper",
-            Self::MoveHome => "move_home",
-        }
-    }
-}
-
-impl fmt::Display for ActionType {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for ActionType {
-    type Err = ();
-    fn from_str(s: &str) -> Result<Self, ()> {
-        Self::ALL.into_iter().find(|a| a.as_str() == s).ok_or(())
-    }
-}
-
-/// One step, field for field `arm_planner_msgs/Subgoal`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Subgoal {
-    pub action_type: ActionType,
-    pub target_description: String,
-    /// Tool-centre-point target (m, base frame). For gripper steps it is where the tool is
-    /// when the gripper acts (informative); for move_home it is zero.
-    pub position: [f64; 3],
-    /// Success radius (m).
-    pub tolerance: f64,
-    /// Fraction of the joint velocity limits, (0, 1].
-    pub speed_scale: f64,
-}
-
-impl Subgoal {
-    fn new(action_type: ActionType, description: impl Into<String>, position: [f64; 3]) -> Self {
-        Self {
-            action_type,
-            target_description: description.into(),
-            position,
-            tolerance: DEFAULT_TOLERANCE,
-            speed_scale: DEFAULT_SPEED_SCALE,
-        }
-    }
-
-    pub fn move_cart(description: impl Into<String>, position: [f64; 3]) -> Self {
-        Self::new(ActionType::MoveCart, description, position)
-    }
-
-    pub fn close_gripper(description: impl Into<String>, at: [f64; 3]) -> Self {
-        Self::new(ActionType::CloseGripper, description, at)
-    }
-
-    pub fn open_gripper(description: impl Into<String>, at: [f64; 3]) -> Self {
-        Self::new(ActionType::OpenGripper, description, at)
-    }
-
-    pub fn move_home() -> Self {
-        Self::new(ActionType::MoveHome, "home", [0.0; 3])
-    }
-
-    pub fn with_speed(mut self, speed_scale: f64) -> Self {
-        self.speed_scale = speed_scale;
-        self
-    }
-
-    pub fn with_tolerance(mut self, tolerance: f64) -> Self {
-        self.tolerance = tolerance;
-        self
-    }
-}
 
 /// The ordered sub-goals of one task.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -473,7 +373,7 @@ fn parse_step(index: usize, step: &Value, tool_at: [f64; 3]) -> Result<Subgoal, 
         action
             .trim()
             .parse()
-            .map_err(|()| PlanParseError::UnknownAction {
+            .map_err(|_| PlanParseError::UnknownAction {
                 index,
                 action: action.clone(),
             })?;

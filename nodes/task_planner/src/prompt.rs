@@ -14,7 +14,7 @@ use thiserror::Error;
 
 use crate::offline::OfflinePlanner;
 use crate::safety::{fmt_point, SafetyLimits};
-use crate::scene_view::{SceneObjectView, SceneView};
+use arm_cell::{Scene, SceneObject};
 
 const BUILTIN_SYSTEM: &str = include_str!("../../../assets/prompts/system.md");
 const BUILTIN_SCENE: &str = include_str!("../../../assets/prompts/scene_template.md");
@@ -58,7 +58,7 @@ pub struct ChatMessage {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FewShotExample {
     pub instruction: String,
-    pub scene: SceneView,
+    pub scene: Scene,
     /// `{"subgoals": [...]}` or `{"error": "..."}`.
     pub reply: serde_json::Value,
 }
@@ -134,12 +134,7 @@ impl PromptTemplates {
     }
 
     /// The user message: the scene, its limits and the instruction.
-    pub fn render_user(
-        &self,
-        scene: &SceneView,
-        limits: &SafetyLimits,
-        instruction: &str,
-    ) -> String {
+    pub fn render_user(&self, scene: &Scene, limits: &SafetyLimits, instruction: &str) -> String {
         fill(&self.scene_template, &|name| {
             scene_value(name, scene, limits, instruction)
         })
@@ -148,7 +143,7 @@ impl PromptTemplates {
     /// System, then each few-shot example as a user/assistant pair, then the instruction.
     pub fn render(
         &self,
-        scene: &SceneView,
+        scene: &Scene,
         limits: &SafetyLimits,
         instruction: &str,
     ) -> Vec<ChatMessage> {
@@ -226,15 +221,15 @@ fn limit_value(name: &str, l: &SafetyLimits) -> Option<String> {
     Some(match name {
         "workspace" => format!(
             "x {:.2}..{:.2} m, y {:.2}..{:.2} m, z {:.2}..{:.2} m",
-            l.workspace_min[0],
-            l.workspace_max[0],
-            l.workspace_min[1],
-            l.workspace_max[1],
-            l.workspace_min[2],
-            l.workspace_max[2]
+            l.workspace.min[0],
+            l.workspace.max[0],
+            l.workspace.min[1],
+            l.workspace.max[1],
+            l.workspace.min[2],
+            l.workspace.max[2]
         ),
         "reach" => format!("{:.2}..{:.2} m", l.min_radius, l.max_reach),
-        "min_z" => m(l.min_z),
+        "min_z" => m(l.min_z()),
         "approach_height" => m(l.approach_height),
         "grasp_tolerance" => m(l.grasp_tolerance),
         "max_drop_height" => m(l.max_drop_height),
@@ -245,7 +240,7 @@ fn limit_value(name: &str, l: &SafetyLimits) -> Option<String> {
     })
 }
 
-fn size(o: &SceneObjectView) -> String {
+fn size(o: &SceneObject) -> String {
     format!("{:.3} x {:.3} x {:.3} m", o.size[0], o.size[1], o.size[2])
 }
 
@@ -257,7 +252,7 @@ fn lines(items: Vec<String>) -> String {
     }
 }
 
-fn scene_value(name: &str, scene: &SceneView, l: &SafetyLimits, instruction: &str) -> String {
+fn scene_value(name: &str, scene: &Scene, l: &SafetyLimits, instruction: &str) -> String {
     match name {
         "instruction" => instruction.to_owned(),
         "table_z" => m(scene.table_top().unwrap_or(l.table_z)),
@@ -266,7 +261,7 @@ fn scene_value(name: &str, scene: &SceneView, l: &SafetyLimits, instruction: &st
             scene
                 .blocks()
                 .map(|b| {
-                    let grasp = [b.position[0], b.position[1], b.position[2].max(l.min_z)];
+                    let grasp = [b.position[0], b.position[1], b.position[2].max(l.min_z())];
                     let mut s = format!(
                         "- {}: {}, centre {}, size {}; grasp at {}",
                         b.id,

@@ -6,8 +6,10 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::plan::{ActionType, Plan};
-use crate::scene_view::{ObjectKind, SceneObjectView, SceneView};
+use arm_cell::{ActionType, Workspace};
+
+use crate::plan::Plan;
+use arm_cell::{ObjectKind, Scene, SceneObject};
 
 /// Slack for comparisons against limits, so that a plan at exactly the limit passes.
 const EPS: f64 = 1e-6;
@@ -17,15 +19,13 @@ const EPS: f64 = 1e-6;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SafetyLimits {
-    /// Box every move_cart target must lie in (m, base frame).
-    pub workspace_min: [f64; 3],
-    pub workspace_max: [f64; 3],
+    /// Box every move_cart target must lie in (m, base frame); its lower z is the lowest
+    /// tool-centre-point z, which keeps the fingers off the table.
+    pub workspace: Workspace,
     /// Horizontal distance from the base axis: not closer (the arm's own column) ...
     pub min_radius: f64,
     /// ... and not farther (the reach with the tool pointing down).
     pub max_reach: f64,
-    /// Lowest tool-centre-point z: keeps the fingers off the table.
-    pub min_z: f64,
     /// Table surface z, used when the scene has no table object.
     pub table_z: f64,
     /// Sideways motion happens only at or above this z, and every grasp and release is
@@ -49,11 +49,9 @@ pub struct SafetyLimits {
 impl Default for SafetyLimits {
     fn default() -> Self {
         Self {
-            workspace_min: [0.15, -0.5, 0.0],
-            workspace_max: [0.75, 0.5, 0.6],
+            workspace: Workspace::CELL,
             min_radius: 0.15,
             max_reach: 0.80,
-            min_z: 0.02,
             table_z: 0.0,
             approach_height: 0.20,
             xy_tolerance: 0.01,
@@ -64,6 +62,13 @@ impl Default for SafetyLimits {
             obstacle_clearance: 0.02,
             max_steps: 64,
         }
+    }
+}
+
+impl SafetyLimits {
+    /// The lowest tool-centre-point z.
+    pub fn min_z(&self) -> f64 {
+        self.workspace.min_z()
     }
 }
 
@@ -206,7 +211,7 @@ pub enum PlanViolation {
 
 /// A block as the simulation of the plan moves it around.
 struct BlockState<'a> {
-    object: &'a SceneObjectView,
+    object: &'a SceneObject,
     position: [f64; 3],
 }
 
@@ -242,7 +247,7 @@ fn segment_hits_box(a: [f64; 3], b: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> boo
 /// Checks a plan against the scene and the limits; `Err` holds every violation found.
 pub fn validate(
     plan: &Plan,
-    scene: &SceneView,
+    scene: &Scene,
     limits: &SafetyLimits,
 ) -> Result<(), Vec<PlanViolation>> {
     let mut out = Vec::new();
@@ -357,7 +362,7 @@ pub fn validate(
                         let g = [
                             b.position[0],
                             b.position[1],
-                            b.position[2].max(limits.min_z),
+                            b.position[2].max(limits.min_z()),
                         ];
                         (i, dist(p, g))
                     })
@@ -437,15 +442,15 @@ pub fn validate(
 }
 
 fn check_workspace(index: usize, p: [f64; 3], limits: &SafetyLimits, out: &mut Vec<PlanViolation>) {
-    let below_min_z = p[2] < limits.min_z - EPS;
+    let below_min_z = p[2] < limits.min_z() - EPS;
     if below_min_z {
         out.push(PlanViolation::BelowMinZ {
             index,
             z: p[2],
-            min_z: limits.min_z,
+            min_z: limits.min_z(),
         });
     }
-    let (lo, hi) = (limits.workspace_min, limits.workspace_max);
+    let (lo, hi) = (limits.workspace.min, limits.workspace.max);
     // z below the workspace is already reported as BelowMinZ when min_z is the higher bound.
     let outside =
         (0..3).any(|i| (p[i] < lo[i] - EPS && !(i == 2 && below_min_z)) || p[i] > hi[i] + EPS);
@@ -477,7 +482,7 @@ fn check_placement(
     p: [f64; 3],
     b: usize,
     blocks: &[BlockState],
-    scene: &SceneView,
+    scene: &Scene,
     table_z: f64,
     limits: &SafetyLimits,
     out: &mut Vec<PlanViolation>,
@@ -557,7 +562,7 @@ fn check_placement(
         surface_check(table_z, "the table");
     }
     let table_id = scene
-        .of_kind(ObjectKind::Table)
+        .objects_of_kind(ObjectKind::Table)
         .next()
         .map_or_else(|| "table".to_owned(), |t| t.id.clone());
     ([p[0], p[1], table_z + half[2]], table_id)
@@ -566,25 +571,25 @@ fn check_placement(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::Subgoal;
+    use arm_cell::Subgoal;
 
-    fn scene() -> SceneView {
-        SceneView::new(vec![
-            SceneObjectView::new(
+    fn scene() -> Scene {
+        Scene::new(vec![
+            SceneObject::new(
                 "block_red",
                 ObjectKind::Block,
                 "red",
                 [0.4, -0.1, 0.02],
                 [0.04; 3],
             ),
-            SceneObjectView::new(
+            SceneObject::new(
                 "bin_1",
                 ObjectKind::Bin,
                 "blue",
                 [0.6, 0.3, 0.04],
                 [0.16, 0.16, 0.08],
             ),
-            SceneObjectView::new(
+            SceneObject::new(
                 "post",
                 ObjectKind::Obstacle,
                 "gray",

@@ -8,11 +8,12 @@ use std::io::Write;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use arm_cell::{ActionType, ObjectKind, Scene, SceneObject};
 use serde_json::json;
 use stand_in::{Scripted, StandIn};
 use task_planner::{
-    validate, ActionType, LlmClient, LlmConfig, LlmError, LlmPlanError, LlmPlanner, ObjectKind,
-    OfflinePlanner, Plan, PromptTemplates, SafetyLimits, SceneObjectView, SceneView,
+    validate, LlmClient, LlmConfig, LlmError, LlmPlanError, LlmPlanner, OfflinePlanner, Plan,
+    PromptTemplates, SafetyLimits,
 };
 use tracing_subscriber::fmt::MakeWriter;
 
@@ -20,30 +21,30 @@ const KEY: &str = "sk-test-7f3a9c2e-SECRET-d41d8cd98f00";
 const MODEL: &str = "stand-in-model";
 const INSTRUCTION: &str = "Put the red block in the blue bin.";
 
-fn scene() -> SceneView {
-    SceneView::new(vec![
-        SceneObjectView::new(
+fn scene() -> Scene {
+    Scene::new(vec![
+        SceneObject::new(
             "table",
             ObjectKind::Table,
             "",
             [0.45, 0.0, -0.025],
             [0.8, 1.2, 0.05],
         ),
-        SceneObjectView::new(
+        SceneObject::new(
             "block_red",
             ObjectKind::Block,
             "red",
             [0.40, -0.10, 0.02],
             [0.04; 3],
         ),
-        SceneObjectView::new(
+        SceneObject::new(
             "block_green",
             ObjectKind::Block,
             "green",
             [0.45, 0.12, 0.02],
             [0.04; 3],
         ),
-        SceneObjectView::new(
+        SceneObject::new(
             "bin_1",
             ObjectKind::Bin,
             "blue",

@@ -2,9 +2,9 @@
 
 mod common;
 
+use arm_cell::{ActionType, ObjectKind, Scene, SceneObject};
 use task_planner::{
-    validate, ActionType, Assignment, Destination, InstructionError, ObjectKind, OfflinePlanner,
-    SafetyLimits, SceneObjectView, SceneView,
+    validate, Assignment, Destination, InstructionError, OfflinePlanner, SafetyLimits,
 };
 
 fn pairs(v: &[Assignment]) -> Vec<(String, String)> {
@@ -188,7 +188,7 @@ fn every_plan_of_the_table_validates_and_has_the_pick_place_shape() {
         assert_eq!(plan.subgoals.last().unwrap().action_type, MoveHome);
         // The grasp is at the block, the approach above it.
         for (k, (block, _)) in expected.iter().enumerate() {
-            let b = scene.get(block).unwrap();
+            let b = scene.object(block).unwrap();
             let grasp = plan.subgoals[8 * k + 1].position;
             assert!(
                 (grasp[0] - b.position[0]).abs() < 1e-9 && (grasp[1] - b.position[1]).abs() < 1e-9
@@ -205,7 +205,7 @@ fn placements_land_where_the_instruction_says() {
     let plan = planner
         .plan("把红色和绿色的方块都放进蓝色箱子", &scene)
         .unwrap();
-    let bin = scene.get("bin_1").unwrap();
+    let bin = scene.object("bin_1").unwrap();
     let r1 = plan.subgoals[5].position;
     let r2 = plan.subgoals[13].position;
     assert!(bin.footprint_contains(r1, -0.02) && bin.footprint_contains(r2, -0.02));
@@ -379,8 +379,8 @@ fn unreachable_blocks_and_full_tables_are_refused() {
         other => panic!("{other:?}"),
     }
 
-    let tiny = SceneView::new(vec![
-        SceneObjectView::new(
+    let tiny = Scene::new(vec![
+        SceneObject::new(
             "table",
             ObjectKind::Table,
             "",
@@ -429,42 +429,21 @@ fn plan_assignments_directly() {
         .is_err());
 }
 
-/// The sim's scene files (assets/scenes/default.yaml, two_blocks_obstacle.yaml), copied by
-/// hand: ids without numbers, so "bin 2" is the second bin listed.
+/// The sim's scene files (assets/scenes/default.yaml, two_blocks_obstacle.yaml): ids
+/// without numbers, so "bin 2" is the second bin listed.
 #[test]
 fn the_sim_scenes_plan_and_validate() {
-    let t = SceneObjectView::new(
-        "table",
-        ObjectKind::Table,
-        "grey",
-        [0.35, 0.0, -0.025],
-        [1.2, 1.4, 0.05],
-    );
-    let default = SceneView::new(vec![
-        t.clone(),
-        common::block("red_block", "red", 0.45, -0.15),
-        common::block("green_block", "green", 0.40, 0.03),
-        common::block("blue_block", "blue", 0.52, 0.15),
-        common::bin("red_bin", "red", 0.28, -0.38),
-        common::bin("blue_bin", "blue", 0.28, 0.38),
-        common::bin("green_bin", "green", 0.62, -0.05),
-    ]);
-    let obstacle = SceneView::new(vec![
-        t,
-        common::block("red_block", "red", 0.45, -0.20),
-        common::block("blue_block", "blue", 0.45, 0.20),
-        SceneObjectView::new(
-            "pillar",
-            ObjectKind::Obstacle,
-            "grey",
-            [0.45, 0.0, 0.10],
-            [0.06, 0.06, 0.20],
-        ),
-        common::bin("red_bin", "red", 0.28, 0.40),
-        common::bin("blue_bin", "blue", 0.28, -0.40),
-    ]);
+    // The assets' own scenes, as sim_node loads them and /scene carries them.
+    let assets = arm_cell::AssetRoot::locate().unwrap();
+    let load = |name: &str| {
+        let mut scene = Scene::from_yaml_file(assets.scene(name)).unwrap();
+        scene.canonicalize_colors();
+        scene
+    };
+    let default = load("default");
+    let obstacle = load("two_blocks_obstacle");
     let planner = OfflinePlanner::default();
-    let cases: &[(&SceneView, &str, Pairs)] = &[
+    let cases: &[(&Scene, &str, Pairs)] = &[
         (
             &default,
             "put the red block in the blue bin",

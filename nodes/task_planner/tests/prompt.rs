@@ -6,18 +6,18 @@ mod common;
 
 use std::path::PathBuf;
 
+use arm_cell::{ObjectKind, Scene, SceneObject};
 use serde_json::{json, Value};
 use task_planner::{
-    parse_llm_plan, validate, ObjectKind, OfflinePlanner, PlanParseError, PromptTemplates, Role,
-    SafetyLimits, SceneObjectView, SceneView,
+    parse_llm_plan, validate, OfflinePlanner, PlanParseError, PromptTemplates, Role, SafetyLimits,
 };
 
 fn prompts_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/prompts")
 }
 
-fn scene_a() -> SceneView {
-    SceneView::new(vec![
+fn scene_a() -> Scene {
+    Scene::new(vec![
         common::table(),
         common::block("block_red", "red", 0.40, -0.10),
         common::block("block_green", "green", 0.45, 0.12),
@@ -27,13 +27,13 @@ fn scene_a() -> SceneView {
 }
 
 /// A tall post between the blocks and the bin: the travel height rises above it.
-fn scene_b() -> SceneView {
-    SceneView::new(vec![
+fn scene_b() -> Scene {
+    Scene::new(vec![
         common::table(),
         common::block("block_yellow", "yellow", 0.35, -0.15),
         common::block("block_green", "green", 0.35, 0.15),
         common::bin("bin_1", "red", 0.65, 0.0),
-        SceneObjectView::new(
+        SceneObject::new(
             "post_1",
             ObjectKind::Obstacle,
             "gray",
@@ -43,7 +43,7 @@ fn scene_b() -> SceneView {
     ])
 }
 
-fn specs() -> Vec<(&'static str, SceneView)> {
+fn specs() -> Vec<(&'static str, Scene)> {
     vec![
         (
             "Pick up the red block and put it in the blue bin.",
@@ -56,7 +56,7 @@ fn specs() -> Vec<(&'static str, SceneView)> {
 }
 
 /// The reply the LLM should give: the offline plan, or its refusal.
-fn expected_reply(instruction: &str, scene: &SceneView) -> Value {
+fn expected_reply(instruction: &str, scene: &Scene) -> Value {
     match OfflinePlanner::default().plan(instruction, scene) {
         Ok(plan) => plan.to_llm_json(),
         Err(e) => json!({ "error": e.to_string() }),
@@ -106,7 +106,7 @@ fn few_shot_examples_parse_and_validate_against_their_scene() {
     let limits = SafetyLimits::default();
     let (mut plans, mut refusals, mut chinese) = (0, 0, 0);
     for ex in &t.few_shot {
-        ex.scene.check().unwrap();
+        ex.scene.validate("few_shot.json").unwrap();
         if ex
             .instruction
             .chars()

@@ -2,9 +2,8 @@
 
 mod common;
 
-use task_planner::{
-    parse_llm_plan, validate, OfflinePlanner, Plan, PlanViolation, SafetyLimits, Subgoal,
-};
+use arm_cell::Subgoal;
+use task_planner::{parse_llm_plan, validate, OfflinePlanner, Plan, PlanViolation, SafetyLimits};
 
 /// steps: 0 above red, 1 grasp, 2 close, 3 lift, 4 above bin_1, 5 lower, 6 open, 7 retreat, 8 home.
 fn baseline() -> Plan {

@@ -8,6 +8,7 @@
 //! With --path-png it also records the tool's path (forward kinematics of /joint_states on
 //! the URDF from /robot_description) and draws it over the scene.
 
+use arm_planner_msgs::convert::{stamp_secs, task_state_name};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
@@ -18,21 +19,21 @@ mod path_plot;
 
 /// Turns /joint_states into TCP positions with the executor's own URDF.
 struct TcpTracker {
-    kinematics: Option<(sim_node::ArmKinematics, [String; sim_node::ARM_DOF])>,
+    kinematics: Option<(arm_model::ArmKinematics, [String; arm_model::ARM_DOF])>,
     samples: Vec<path_plot::PathSample>,
 }
 
 impl TcpTracker {
     fn on_description(&mut self, urdf: &str) {
-        match sim_node::RobotModel::from_urdf_str(
+        match arm_model::RobotModel::from_urdf_str(
             urdf,
             "/robot_description",
-            sim_node::BASE_LINK,
-            sim_node::TCP_LINK,
+            arm_model::BASE_LINK,
+            arm_model::TCP_LINK,
         ) {
             Ok(model) => {
                 let names = std::array::from_fn(|i| model.arm_joint(i).name.clone());
-                self.kinematics = Some((sim_node::ArmKinematics::new(&model), names));
+                self.kinematics = Some((arm_model::ArmKinematics::new(&model), names));
             }
             Err(e) => eprintln!("/robot_description: {e}; no path will be drawn"),
         }
@@ -42,7 +43,7 @@ impl TcpTracker {
         let Some((kin, names)) = &self.kinematics else {
             return;
         };
-        let mut q = [0.0; sim_node::ARM_DOF];
+        let mut q = [0.0; arm_model::ARM_DOF];
         for (i, n) in names.iter().enumerate() {
             match msg
                 .name
@@ -56,21 +57,6 @@ impl TcpTracker {
         }
         let p = kin.tcp_position(&q);
         self.samples.push((t, [p.x, p.y, p.z]));
-    }
-}
-
-fn stamp_seconds(t: &arm_planner_msgs::builtin_interfaces::Time) -> f64 {
-    t.sec as f64 + t.nanosec as f64 * 1e-9
-}
-
-fn state_name(s: u8) -> &'static str {
-    match s {
-        apm::TaskStatus::PLANNING => "PLANNING",
-        apm::TaskStatus::EXECUTING => "EXECUTING",
-        apm::TaskStatus::SUCCEEDED => "SUCCEEDED",
-        apm::TaskStatus::FAILED => "FAILED",
-        apm::TaskStatus::CANCELLED => "CANCELLED",
-        _ => "UNKNOWN",
     }
 }
 
@@ -176,7 +162,7 @@ fn main() -> Result<()> {
     // task_planner and rl_planner are, and a volatile message sent then is lost to them.
     std::thread::sleep(Duration::from_millis(1000));
     // Statuses are latched (transient local): skip those from before this instruction.
-    let sent_at = stamp_seconds(&node.now()) - 0.5;
+    let sent_at = stamp_secs(&node.now()) - 0.5;
     publisher
         .publish(std_msgs::String { data: text.clone() })
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
@@ -236,7 +222,7 @@ fn main() -> Result<()> {
             }
         }
         while let Ok(Some((st, _))) = status_sub.take() {
-            if stamp_seconds(&st.header.stamp) < sent_at {
+            if stamp_secs(&st.header.stamp) < sent_at {
                 continue;
             }
             if task_id.is_none()
@@ -250,7 +236,7 @@ fn main() -> Result<()> {
             }
             let line = format!(
                 "[{}] {} {}/{}: {}",
-                state_name(st.state),
+                task_state_name(st.state),
                 st.task_id,
                 st.current_subgoal + 1,
                 st.total_subgoals.max(1),
@@ -264,7 +250,7 @@ fn main() -> Result<()> {
                 let ok = st.state == apm::TaskStatus::SUCCEEDED;
                 println!(
                     "{}: path {:.3} m, {:.2} s",
-                    state_name(st.state),
+                    task_state_name(st.state),
                     st.path_length,
                     st.elapsed
                 );
@@ -308,7 +294,7 @@ fn main() -> Result<()> {
                     println!(
                         "{}",
                         serde_json::json!({
-                            "task_id": st.task_id, "state": state_name(st.state), "message": st.message,
+                            "task_id": st.task_id, "state": task_state_name(st.state), "message": st.message,
                             "path_length": st.path_length, "elapsed": st.elapsed, "success": ok, "blocks": blocks,
                         })
                     );

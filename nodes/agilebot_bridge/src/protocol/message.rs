@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use sim_node::ARM_DOF;
+use arm_model::ARM_DOF;
 
 /// Samples in one streamed segment (10 × 1 ms, as the SDK's real-time trajectory takes them).
 pub const SEGMENT_SAMPLES: usize = 10;

@@ -1,13 +1,13 @@
 //! The sub-goal executor as a state machine driven by joint feedback and a clock.
 
+use arm_cell::HOME;
+use arm_model::{ArmKinematics, JointVector, RobotModel, ARM_DOF};
 use nalgebra::Point3;
 use serde::Deserialize;
-use sim_node::{ArmKinematics, JointVector, RobotModel, ARM_DOF, HOME};
 
 use super::plan::{ExecutionPlan, PlannedStep};
 use super::precision::{scale_to_limits, PrecisionServo};
-use crate::environment::observation;
-use crate::policy::ActorCritic;
+use crate::policy::{observation, ActorCritic};
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -59,7 +59,7 @@ impl Default for ExecutionConfig {
             vertical_move_radius: 0.02,
             settle_speed: 0.05,
             blend_waypoints: true,
-            acceleration_limit: sim_node::KinematicArm::DEFAULT_ACCELERATION_LIMIT,
+            acceleration_limit: arm_model::DEFAULT_ACCELERATION_LIMIT,
             move_timeout: 10.0,
             feedback_timeout: 0.2,
             gripper_timeout: 3.0,

@@ -2,11 +2,12 @@
 //! /subgoals, so nothing moves until every step is known, finite, inside the workspace
 //! and reachable with the tool pointing down.
 
+use arm_cell::HOME;
+use arm_model::{ArmKinematics, IkOptions};
 use arm_planner_msgs::arm_planner_msgs as apm;
 use nalgebra::Point3;
-use sim_node::{ArmKinematics, IkOptions, HOME};
 
-use crate::workspace::WorkspaceRegion;
+use arm_cell::Workspace;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum PlannedStep {
@@ -86,7 +87,7 @@ pub enum PlanError {
 /// What every plan is checked against.
 #[derive(Clone, Debug)]
 pub struct PlanChecker {
-    pub workspace: WorkspaceRegion,
+    pub workspace: Workspace,
     pub default_tolerance: f64,
     pub max_subgoals: usize,
     pub kinematics: ArmKinematics,
@@ -161,7 +162,7 @@ impl PlanChecker {
                         }
                     };
                     let target = Point3::new(p.x, p.y, p.z);
-                    if !self.workspace.contains(&target) {
+                    if !self.workspace.contains(&[target.x, target.y, target.z]) {
                         return Err(PlanError::OutsideWorkspace {
                             index,
                             x: p.x,
@@ -212,13 +213,14 @@ impl PlanChecker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use arm_model::RobotModel;
     use arm_planner_msgs::geometry_msgs::Point;
-    use sim_node::RobotModel;
 
     fn checker() -> PlanChecker {
-        let model = RobotModel::from_urdf_file(sim_node::default_urdf_path()).unwrap();
+        let model =
+            RobotModel::from_urdf_file(arm_cell::AssetRoot::locate().unwrap().urdf()).unwrap();
         PlanChecker {
-            workspace: WorkspaceRegion {
+            workspace: Workspace {
                 min: [0.15, -0.5, 0.02],
                 max: [0.75, 0.5, 0.6],
             },

@@ -3,9 +3,9 @@
 //! pointing straight down and comes to rest there. The reach policy is trained to 5 cm;
 //! a grasp of a 4 cm block needs better than 1 cm and a vertical tool.
 
+use arm_model::{ArmKinematics, JointVector, ARM_DOF};
 use nalgebra::{Matrix6, Point3, Vector3, Vector6};
 use serde::Deserialize;
-use sim_node::{ArmKinematics, JointVector, ARM_DOF};
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]

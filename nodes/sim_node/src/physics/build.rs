@@ -10,8 +10,8 @@ use super::convert::pose_from_isometry;
 use super::{
     ArmLayout, PhysicsConfig, PhysicsError, PhysicsSnapshot, RapierState, SimWorld, WorldObject,
 };
-use crate::robot_model::{RobotModel, ARM_DOF};
-use crate::scene::{ObjectKind, Scene, SceneObjectSpec};
+use arm_cell::{ObjectKind, Scene, SceneObject};
+use arm_model::{RobotModel, ARM_DOF};
 
 /// Collision groups: the arm touches the environment and free blocks; a held block touches
 /// everything but the arm, so the fingers do not fight the weld.
@@ -249,7 +249,7 @@ pub(super) fn build_world(
 fn insert_object(
     rapier: &mut RapierState,
     index: usize,
-    spec: &SceneObjectSpec,
+    spec: &SceneObject,
     config: &PhysicsConfig,
 ) -> WorldObject {
     let pose = pose_from_isometry(&spec.pose());

@@ -6,8 +6,9 @@ use rapier3d::prelude::*;
 use super::build::{groups, BLOCK, FINGER_DAMPING, FINGER_STIFFNESS, HELD_BLOCK};
 use super::convert::isometry_from_pose;
 use super::{SimWorld, Weld};
+use arm_cell::ObjectKind;
+
 use crate::arm_backend::GraspOutcome;
-use crate::scene::ObjectKind;
 
 /// Inner face of a closed finger pad off the gripper's centre plane (m, from the URDF).
 const PAD_OFFSET: f64 = 0.001;

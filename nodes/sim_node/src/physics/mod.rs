@@ -23,11 +23,12 @@ use nalgebra::Isometry3;
 use rapier3d::prelude::*;
 use thiserror::Error;
 
+use arm_cell::{ObjectKind, Scene, SceneError, SceneObject, HOME};
+use arm_model::{
+    JointLimits, JointVector, MotionError, RobotModel, RobotModelError, StepOutcome, ARM_DOF,
+};
+
 use crate::arm_backend::{ArmBackend, GraspOutcome, GripperState, DEFAULT_GRASP_HALF_EXTENTS};
-use crate::kinematic_backend::{BackendError, StepOutcome};
-use crate::kinematics::JointVector;
-use crate::robot_model::{JointLimits, RobotModel, RobotModelError, ARM_DOF};
-use crate::scene::{ObjectKind, Scene, SceneError, SceneObjectSpec, HOME};
 
 pub use convert::{isometry_from_pose, pose_from_isometry};
 
@@ -47,10 +48,11 @@ pub enum PhysicsError {
     #[error("physics configuration: {0}")]
     Config(String),
     #[error("initial configuration: {0}")]
-    Home(#[from] BackendError),
+    Home(#[from] MotionError),
 }
 
-/// Tuning of the physics world. Defaults are the values measured to work (DESIGN.md 6).
+/// Tuning of the physics world. The defaults are the values measured to work
+/// (docs/ARCHITECTURE.md, "Physics").
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhysicsConfig {
     /// Physics step (s).
@@ -170,7 +172,7 @@ struct ArmLayout {
 
 #[derive(Clone, Debug)]
 struct WorldObject {
-    spec: SceneObjectSpec,
+    spec: SceneObject,
     body: RigidBodyHandle,
     colliders: Vec<ColliderHandle>,
 }
@@ -254,8 +256,8 @@ impl SimWorld {
         let model = RobotModel::from_urdf_str(
             &xml,
             &source_name,
-            crate::robot_model::BASE_LINK,
-            crate::robot_model::TCP_LINK,
+            arm_model::BASE_LINK,
+            arm_model::TCP_LINK,
         )?;
         let scene = Scene::from_yaml_file(scene_path)?;
         Self::new(&xml, &source_name, &model, &scene, config)
@@ -338,7 +340,7 @@ impl SimWorld {
     }
 
     /// The scene objects as built (ids, kinds, colours, sizes, initial poses).
-    pub fn object_specs(&self) -> impl Iterator<Item = &SceneObjectSpec> {
+    pub fn object_specs(&self) -> impl Iterator<Item = &SceneObject> {
         self.objects.iter().map(|o| &o.spec)
     }
 
@@ -403,7 +405,7 @@ impl SimWorld {
 
     /// Puts the arm at `q` at rest, the gripper open, and every object back at its scene
     /// pose: the initial snapshot is restored and the joints are moved to `q`.
-    pub fn reset(&mut self, q: &JointVector) -> Result<(), BackendError> {
+    pub fn reset(&mut self, q: &JointVector) -> Result<(), MotionError> {
         self.check_configuration(q)?;
         // Shared, so restoring from it does not borrow self.
         let initial = Arc::clone(&self.initial);
@@ -412,10 +414,10 @@ impl SimWorld {
         Ok(())
     }
 
-    fn check_configuration(&self, q: &JointVector) -> Result<(), BackendError> {
+    fn check_configuration(&self, q: &JointVector) -> Result<(), MotionError> {
         for (joint, (value, l)) in q.iter().zip(&self.limits).enumerate() {
             if !(l.contains(*value)) {
-                return Err(BackendError::PositionOutOfLimits {
+                return Err(MotionError::PositionOutOfLimits {
                     joint,
                     value: *value,
                     lower: l.lower,
@@ -546,7 +548,7 @@ impl ArmBackend for SimWorld {
         &self.limits
     }
 
-    fn reset(&mut self, q: &JointVector) -> Result<(), BackendError> {
+    fn reset(&mut self, q: &JointVector) -> Result<(), MotionError> {
         SimWorld::reset(self, q)
     }
 

@@ -1,14 +1,13 @@
 //! Helpers shared by the sim_node integration tests.
 #![allow(dead_code)] // each test binary uses a different subset
 
+use arm_cell::Scene;
+use arm_model::{ArmKinematics, IkOptions, JointVector, RobotModel, ARM_DOF};
 use nalgebra::Point3;
-use sim_node::{
-    default_scene_path, default_urdf_path, scenes_dir, ArmBackend, ArmKinematics, IkOptions,
-    JointVector, PhysicsConfig, RobotModel, Scene, SimWorld, ARM_DOF,
-};
+use sim_node::{ArmBackend, PhysicsConfig, SimWorld};
 
 pub fn model() -> RobotModel {
-    RobotModel::from_urdf_file(default_urdf_path()).unwrap()
+    RobotModel::from_urdf_file(arm_cell::AssetRoot::locate().unwrap().urdf()).unwrap()
 }
 
 pub fn kinematics() -> ArmKinematics {
@@ -16,22 +15,28 @@ pub fn kinematics() -> ArmKinematics {
 }
 
 pub fn world_with(scene: &Scene, config: PhysicsConfig) -> SimWorld {
-    let path = default_urdf_path();
+    let path = arm_cell::AssetRoot::locate().unwrap().urdf();
     let xml = std::fs::read_to_string(&path).unwrap();
     SimWorld::new(&xml, &path.display().to_string(), &model(), scene, config).unwrap()
 }
 
 pub fn default_world() -> SimWorld {
     SimWorld::from_files(
-        default_urdf_path(),
-        default_scene_path(),
+        arm_cell::AssetRoot::locate().unwrap().urdf(),
+        arm_cell::AssetRoot::locate().unwrap().default_scene(),
         PhysicsConfig::default(),
     )
     .unwrap()
 }
 
 pub fn scene(name: &str) -> Scene {
-    Scene::from_yaml_file(scenes_dir().join(name)).unwrap()
+    Scene::from_yaml_file(
+        arm_cell::AssetRoot::locate()
+            .unwrap()
+            .scenes_dir()
+            .join(name),
+    )
+    .unwrap()
 }
 
 /// Deterministic pseudo-random numbers (SplitMix64), so failures reproduce.

@@ -2,21 +2,21 @@
 //! orange one inside bin 1), three numbered bins and a low obstacle.
 #![allow(dead_code)]
 
-use task_planner::{ObjectKind, SceneObjectView, SceneView};
+use arm_cell::{ObjectKind, Scene, SceneObject};
 
 pub const CUBE: [f64; 3] = [0.04; 3];
 pub const BIN: [f64; 3] = [0.16, 0.16, 0.08];
 
-pub fn block(id: &str, color: &str, x: f64, y: f64) -> SceneObjectView {
-    SceneObjectView::new(id, ObjectKind::Block, color, [x, y, 0.02], CUBE)
+pub fn block(id: &str, color: &str, x: f64, y: f64) -> SceneObject {
+    SceneObject::new(id, ObjectKind::Block, color, [x, y, 0.02], CUBE)
 }
 
-pub fn bin(id: &str, color: &str, x: f64, y: f64) -> SceneObjectView {
-    SceneObjectView::new(id, ObjectKind::Bin, color, [x, y, 0.04], BIN)
+pub fn bin(id: &str, color: &str, x: f64, y: f64) -> SceneObject {
+    SceneObject::new(id, ObjectKind::Bin, color, [x, y, 0.04], BIN)
 }
 
-pub fn table() -> SceneObjectView {
-    SceneObjectView::new(
+pub fn table() -> SceneObject {
+    SceneObject::new(
         "table",
         ObjectKind::Table,
         "",
@@ -25,8 +25,8 @@ pub fn table() -> SceneObjectView {
     )
 }
 
-pub fn scene() -> SceneView {
-    SceneView::new(vec![
+pub fn scene() -> Scene {
+    Scene::new(vec![
         table(),
         block("block_red", "red", 0.40, -0.15),
         block("block_green", "green", 0.50, -0.05),
@@ -38,7 +38,7 @@ pub fn scene() -> SceneView {
         bin("bin_1", "blue", 0.60, 0.30),
         bin("bin_2", "red", 0.60, -0.30),
         bin("bin_3", "green", 0.68, 0.0),
-        SceneObjectView::new(
+        SceneObject::new(
             "obstacle_1",
             ObjectKind::Obstacle,
             "gray",

@@ -1,0 +1,27 @@
+//! arm_cell: the work cell around the arm, as every node of the graph sees it.
+//!
+//! - [`scene`]: the table, blocks, bins and obstacles ([`Scene`], one [`ObjectKind`]),
+//!   loaded from YAML and carried on /scene;
+//! - [`workspace`]: the box every tool target must lie in;
+//! - [`poses`]: the [`HOME`] configuration;
+//! - [`command`]: the drivers' command contract (a joint-velocity command checked before
+//!   it reaches a motor);
+//! - [`task`]: a sub-goal, its kinds and the task states the messages carry;
+//! - [`assets`]: where the URDF, scenes, prompts and policies are at run time.
+
+pub mod assets;
+pub mod command;
+pub mod poses;
+pub mod scene;
+pub mod task;
+pub mod workspace;
+
+pub use assets::{AssetError, AssetRoot, ASSETS_ENV};
+pub use command::{validate_command, CommandError, ErrorThrottle, JointVelocityCommand};
+pub use poses::HOME;
+pub use scene::{
+    canonical_color, cell_table, ObjectKind, Scene, SceneError, SceneObject, UnknownKind,
+    DEFAULT_BLOCK_SIZE,
+};
+pub use task::{ActionType, Subgoal, TaskState, UnknownAction};
+pub use workspace::Workspace;

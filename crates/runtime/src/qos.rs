@@ -1,0 +1,65 @@
+//! The QoS profile of every topic in the graph (docs/ARCHITECTURE.md, "The node graph"),
+//! so no endpoint
+//! falls back to the library default (best effort, keep last 1 in ros2-client).
+
+use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
+
+fn profile(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
+    QosProfile {
+        reliability: if reliable {
+            Reliability::Reliable {
+                when_full: WhenFull::DEFAULT,
+            }
+        } else {
+            Reliability::BestEffort
+        },
+        durability: if transient_local {
+            Durability::TransientLocal
+        } else {
+            Durability::Volatile
+        },
+        history: History::KeepLast { depth },
+        ..QosProfile::publisher_default()
+    }
+}
+
+/// `/instruction`: reliable, volatile, keep last 10 (what `ros2 topic pub` uses).
+pub fn instruction() -> QosProfile {
+    profile(true, false, 10)
+}
+/// `/scene`: reliable, transient local, keep last 1, so late joiners get the table.
+pub fn scene() -> QosProfile {
+    profile(true, true, 1)
+}
+/// `/subgoals`: reliable, volatile, keep last 10.
+pub fn subgoals() -> QosProfile {
+    profile(true, false, 10)
+}
+/// `/joint_velocity_cmd` and `/gripper_cmd`: reliable, volatile, keep last 10.
+pub fn command() -> QosProfile {
+    profile(true, false, 10)
+}
+/// `/joint_states`: reliable, volatile, keep last 10 (rclpy's default QoS).
+pub fn joint_states() -> QosProfile {
+    profile(true, false, 10)
+}
+/// `/task_status`: reliable, transient local, keep last 10.
+pub fn task_status() -> QosProfile {
+    profile(true, true, 10)
+}
+/// `/robot_description`: reliable, transient local, keep last 1 (as robot_state_publisher).
+pub fn robot_description() -> QosProfile {
+    profile(true, true, 1)
+}
+/// ROS 2's sensor-data profile: best effort, volatile, keep last 5.
+pub fn sensor_data() -> QosProfile {
+    profile(false, false, 5)
+}
+/// `/clock`: best effort, keep last 1, as rclcpp's clock QoS.
+pub fn clock() -> QosProfile {
+    profile(false, false, 1)
+}
+/// The services' default (rmw_qos_profile_services_default): reliable, volatile, keep last 10.
+pub fn services() -> QosProfile {
+    profile(true, false, 10)
+}

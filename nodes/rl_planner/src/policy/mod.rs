@@ -1,0 +1,14 @@
+//! The learned policies as they are shipped and run: the actor-critic [`network`] (saved
+//! as safetensors with its card), the input [`features`] it computes from an observation,
+//! and the [`observation`]s themselves.
+
+pub mod features;
+pub mod network;
+pub mod observation;
+
+pub use features::{FeatureMap, InputFeatures, PRECISION_SCALE};
+pub use network::{ActorCritic, PolicyError, PolicySpec};
+pub use observation::{
+    joint_velocities, observation, ACTION_SIZE, OBSERVATION_SIZE, PICK_PLACE_ACTION_SIZE,
+    PICK_PLACE_OBSERVATION_SIZE,
+};

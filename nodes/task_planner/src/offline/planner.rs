@@ -1,0 +1,267 @@
+//! The offline planner: assignments resolved, then the sub-goals of each pick and place,
+//! with free spots in the bins, validated like any other plan.
+
+use super::*;
+
+/// Deterministic planner for pick-and-place instructions; see the module documentation.
+#[derive(Debug, Clone, Default)]
+pub struct OfflinePlanner {
+    pub limits: SafetyLimits,
+}
+
+impl OfflinePlanner {
+    pub fn new(limits: SafetyLimits) -> Self {
+        Self { limits }
+    }
+
+    /// What the instruction asks for: which block goes where, in order.
+    pub fn interpret(
+        &self,
+        instruction: &str,
+        scene: &Scene,
+    ) -> Result<Vec<Assignment>, InstructionError> {
+        let text = instruction.trim();
+        if text.is_empty() {
+            return Err(InstructionError::Empty);
+        }
+        let len = text.chars().count();
+        if len > MAX_INSTRUCTION_CHARS {
+            return Err(InstructionError::TooLong {
+                len,
+                max: MAX_INSTRUCTION_CHARS,
+            });
+        }
+        scene
+            .validate("/scene")
+            .map_err(|e| InstructionError::InvalidScene(e.to_string()))?;
+        let mut parser = MentionParser {
+            scene,
+            mods: Modifiers::default(),
+            hint: None,
+            mentions: Vec::new(),
+            after_mention: false,
+            saw_conj: false,
+            after_color: false,
+        };
+        for t in lex(text, scene) {
+            parser.feed(t)?;
+        }
+        parser.flush()?;
+        let groups = group(parser.mentions, scene)?;
+        if groups.is_empty() {
+            return Err(InstructionError::NotUnderstood(text.to_owned()));
+        }
+        let mut out: Vec<Assignment> = Vec::new();
+        for g in &groups {
+            let source = g
+                .source
+                .as_ref()
+                .map(|s| resolve_place(scene, s))
+                .transpose()?;
+            let dest = match resolve_place(scene, &g.dest)? {
+                Place::Bin(b) => Destination::Bin(b.id.clone()),
+                Place::Table => Destination::Table,
+            };
+            for m in &g.objects {
+                for b in resolve_blocks(scene, m, source.as_ref())? {
+                    if out.iter().any(|a| a.object_id == b.id) {
+                        return Err(InstructionError::Repeated(b.id.clone()));
+                    }
+                    out.push(Assignment {
+                        object_id: b.id.clone(),
+                        destination: dest.clone(),
+                    });
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// Interprets the instruction and plans it; the plan has passed [`validate`].
+    pub fn plan(&self, instruction: &str, scene: &Scene) -> Result<Plan, InstructionError> {
+        let assignments = self.interpret(instruction, scene)?;
+        self.plan_assignments(&assignments, scene)
+    }
+
+    /// The sub-goals for the given moves, in order, then home; validated before it is returned.
+    pub fn plan_assignments(
+        &self,
+        assignments: &[Assignment],
+        scene: &Scene,
+    ) -> Result<Plan, InstructionError> {
+        scene
+            .validate("/scene")
+            .map_err(|e| InstructionError::InvalidScene(e.to_string()))?;
+        let l = &self.limits;
+        let travel_z = self.travel_height(scene);
+        let table_z = scene.table_top().unwrap_or(l.table_z);
+        // Where blocks are as the plan moves them, so later placements avoid earlier ones.
+        let mut at: Vec<(&SceneObject, [f64; 3])> =
+            scene.blocks().map(|b| (b, b.position)).collect();
+        let mut steps = Vec::new();
+        for a in assignments {
+            let Some(k) = at.iter().position(|(b, _)| b.id == a.object_id) else {
+                return Err(InstructionError::NoSuchObject {
+                    what: a.object_id.clone(),
+                    kinds: "blocks",
+                    available: available(scene, ObjectKind::Block, true),
+                });
+            };
+            let block = at[k].0;
+            let p = at[k].1;
+            let name = format!("{} ({})", block.describe(), block.id);
+            let grasp = [p[0], p[1], p[2].max(l.min_z())];
+            let above = [p[0], p[1], travel_z];
+            let half = block.half_size();
+            let (spot, release_z, dest_name) = match &a.destination {
+                Destination::Bin(id) => {
+                    let Some(bin) = scene.object(id).filter(|o| o.kind == ObjectKind::Bin) else {
+                        return Err(InstructionError::NoSuchObject {
+                            what: id.clone(),
+                            kinds: "bins",
+                            available: available(scene, ObjectKind::Bin, true),
+                        });
+                    };
+                    let spot = bin_spot(bin, block, &at, k);
+                    // Released just above the rim: clear of the walls, a short fall.
+                    let z = bin.top_z() + half[2] + 0.02;
+                    (spot, z, format!("{} ({})", bin.describe(), bin.id))
+                }
+                Destination::Table => {
+                    let spot = self
+                        .table_spot(scene, block, &at, k)
+                        .ok_or_else(|| InstructionError::NoFreeSpot(name.clone()))?;
+                    let z = (table_z + half[2] + 0.005).max(l.min_z());
+                    (spot, z, "free spot on the table".to_owned())
+                }
+            };
+            let over = [spot[0], spot[1], travel_z];
+            let release = [spot[0], spot[1], release_z];
+            steps.extend([
+                Subgoal::move_cart(format!("above {name}"), above),
+                Subgoal::move_cart(format!("grasp {name}"), grasp).with_speed(FINE_SPEED),
+                Subgoal::close_gripper(name.clone(), grasp),
+                Subgoal::move_cart(format!("lift {name}"), above).with_speed(FINE_SPEED),
+                Subgoal::move_cart(format!("above {dest_name}"), over),
+                Subgoal::move_cart(format!("lower {name} to {dest_name}"), release)
+                    .with_speed(FINE_SPEED),
+                Subgoal::open_gripper(format!("release {name} at {dest_name}"), release),
+                Subgoal::move_cart(format!("retreat above {dest_name}"), over)
+                    .with_speed(FINE_SPEED),
+            ]);
+            let rest_z = match &a.destination {
+                Destination::Bin(id) => scene.object(id).map_or(table_z, |b| b.bottom_z()),
+                Destination::Table => table_z,
+            };
+            at[k].1 = [spot[0], spot[1], rest_z + half[2]];
+        }
+        steps.push(Subgoal::move_home());
+        // 0.1 mm is far below any tolerance and keeps plans (and few-shot JSON) readable.
+        for s in &mut steps {
+            s.position = s.position.map(|v| (v * 1e4).round() / 1e4);
+        }
+        let plan = Plan::new(steps);
+        validate(&plan, scene, l).map_err(InstructionError::Unsafe)?;
+        Ok(plan)
+    }
+
+    /// Height for sideways moves: the approach height, raised to clear the tallest object with
+    /// a block hanging from the gripper. Rounded up to the centimetre for readable plans.
+    pub fn travel_height(&self, scene: &Scene) -> f64 {
+        let l = &self.limits;
+        let hang = scene.blocks().map(|b| b.size[2]).fold(0.0, f64::max);
+        let needed = scene
+            .objects
+            .iter()
+            .filter(|o| o.kind != ObjectKind::Table)
+            .map(|o| o.top_z() + l.obstacle_clearance + hang + 0.01)
+            .fold(l.approach_height, f64::max);
+        (needed * 100.0 - 1e-9).ceil() / 100.0
+    }
+
+    /// A spot on the table for block `k`: free of bins, obstacles and other blocks (where the
+    /// plan has put them), reachable, nearest to where the block is now.
+    fn table_spot(
+        &self,
+        scene: &Scene,
+        block: &SceneObject,
+        at: &[(&SceneObject, [f64; 3])],
+        k: usize,
+    ) -> Option<[f64; 3]> {
+        let l = &self.limits;
+        let half = block.half_size();
+        let half_xy = half[0].max(half[1]);
+        // Twice the validator's clearance, so a chosen spot never sits on its limit.
+        let clear = half_xy + 2.0 * l.placement_clearance;
+        // The validator keeps every motion this far from obstacles, the descent included.
+        let clear_obstacle =
+            half.iter().copied().fold(0.0, f64::max) + l.obstacle_clearance + l.placement_clearance;
+        let step = 0.02;
+        let from = at[k].1;
+        let mut best: Option<([f64; 3], f64)> = None;
+        let nx = ((l.workspace.max[0] - l.workspace.min[0]) / step).floor() as usize;
+        let ny = ((l.workspace.max[1] - l.workspace.min[1]) / step).floor() as usize;
+        for ix in 0..=nx {
+            for iy in 0..=ny {
+                let p = [
+                    l.workspace.min[0] + ix as f64 * step,
+                    l.workspace.min[1] + iy as f64 * step,
+                    0.0,
+                ];
+                let r = p[0].hypot(p[1]);
+                let reachable = r >= l.min_radius + 0.02 && r <= l.max_reach - 0.02;
+                let on_table = scene
+                    .table()
+                    .is_none_or(|t| t.footprint_contains(p, -clear));
+                let free = scene.bins().all(|o| !o.footprint_contains(p, clear))
+                    && scene
+                        .obstacles()
+                        .all(|o| !o.footprint_contains(p, clear_obstacle))
+                    && at
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| *i != k)
+                        .all(|(_, (o, q))| {
+                            let h = o.half_size();
+                            (0..2).any(|i| (p[i] - q[i]).abs() > h[i] + clear)
+                        });
+                if reachable && on_table && free {
+                    let d = (p[0] - from[0]).hypot(p[1] - from[1]);
+                    if best.is_none_or(|(_, bd)| d < bd - 1e-12) {
+                        best = Some((p, d));
+                    }
+                }
+            }
+        }
+        best.map(|(p, _)| p)
+    }
+}
+
+/// Where in the bin block `k` goes: the centre, or a corner if blocks already sit there.
+pub(super) fn bin_spot(
+    bin: &SceneObject,
+    block: &SceneObject,
+    at: &[(&SceneObject, [f64; 3])],
+    k: usize,
+) -> [f64; 3] {
+    let half = block.half_size();
+    let c = bin.position;
+    let qx = bin.size[0] / 2.0 - half[0] - 0.01;
+    let qy = bin.size[1] / 2.0 - half[1] - 0.01;
+    let mut spots = vec![[c[0], c[1], 0.0]];
+    if qx > 0.0 && qy > 0.0 {
+        for (sx, sy) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
+            spots.push([c[0] + sx * qx, c[1] + sy * qy, 0.0]);
+        }
+    }
+    let free = |p: &[f64; 3]| {
+        at.iter()
+            .enumerate()
+            .filter(|(i, _)| *i != k)
+            .all(|(_, (o, q))| {
+                let h = o.half_size();
+                (0..2).any(|i| (p[i] - q[i]).abs() >= h[i] + half[i] + 0.005)
+            })
+    };
+    spots.iter().copied().find(free).unwrap_or(spots[0])
+}
