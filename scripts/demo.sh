@@ -22,8 +22,10 @@ trap 'kill -INT "$launcher" 2>/dev/null || true; wait "$launcher" 2>/dev/null ||
 echo "graph started: sim_node, rl_planner, task_planner (node logs in $log)"
 status=0
 mkdir -p runs/demo
-# A recording of the run (MCAP, ROS 2 CDR) for Foxglove or `ros2 bag`.
-target/debug/record runs/demo/run.mcap >"$log.record" 2>&1 &
+# A recording of the run (a rosbag2 folder: MCAP with ROS 2 CDR, metadata.yaml) for
+# Foxglove or `ros2 bag`.
+rm -rf runs/demo/bag
+target/debug/record runs/demo/bag >"$log.record" 2>&1 &
 recorder=$!
 target/debug/instruct "$instruction" --timeout 120 --path-png runs/demo/tool_path.png || status=$?
 kill -INT "$recorder" 2>/dev/null || true

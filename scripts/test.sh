@@ -17,6 +17,11 @@ start=$(date +%s)
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "[test] clippy: $(( $(date +%s) - start )) s" >&2
 cargo test --workspace --locked "$@"
+# The patched DDS crate's own regression tests (vendor/README.md), when the whole suite runs.
+if [ $# -eq 0 ]; then
+  CARGO_TARGET_DIR="$repo/target/vendor" cargo test --manifest-path vendor/rustdds/Cargo.toml \
+    --locked --lib rtps::reader::tests
+fi
 # The fuzz targets, briefly (the long runs: scripts/fuzz.sh 600). Skipped when only some
 # tests were asked for.
 if [ $# -eq 0 ]; then

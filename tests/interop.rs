@@ -279,7 +279,7 @@ fn rclpy_parameter_client_lists_gets_sets_and_is_refused_bad_changes() {
     assert!(r["set_wrong_type"]["reason"]
         .as_str()
         .unwrap()
-        .contains("expects double"));
+        .contains("is of type double"));
     assert_eq!(
         r["after_refusals"], 50.0,
         "a refused change must change nothing"

@@ -1,6 +1,7 @@
-//! `record` writes MCAP that an independent reader understands: sim_node runs, `record`
-//! records it for a few seconds over DDS, and Foxglove's Python MCAP reader with its ROS 2
-//! decoder (tests/rclpy/read_mcap.py) decodes every message from the ros2msg schemas.
+//! `record` writes a rosbag2 folder that independent readers understand: sim_node runs,
+//! `record` records it for a few seconds over DDS, Foxglove's Python MCAP reader with its
+//! ROS 2 decoder (tests/rclpy/read_mcap.py) decodes every message from the ros2msg schemas,
+//! and rosbags (tests/rclpy/read_bag.py) opens the folder as a bag, with each topic's QoS.
 
 mod support;
 
@@ -12,7 +13,8 @@ use support::{bin, domain, repo, ros_env, Proc};
 #[test]
 fn a_recording_decodes_with_foxglove_s_reader() {
     let d = domain(62);
-    let out = std::env::temp_dir().join(format!("arm_planner_record_{}.mcap", std::process::id()));
+    let bag = std::env::temp_dir().join(format!("arm_planner_record_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&bag);
     let mut sim = Command::new(bin("sim_node"));
     sim.current_dir(repo())
         .args(["--ros-args", "--params-file", "params/sim_node.yaml"]);
@@ -20,7 +22,7 @@ fn a_recording_decodes_with_foxglove_s_reader() {
     let mut sim = Proc::spawn("sim_node", sim);
 
     let mut rec = Command::new(bin("record"));
-    rec.arg(&out).args(["--duration", "4"]);
+    rec.arg(&bag).args(["--duration", "4"]);
     ros_env(&mut rec, d);
     let mut rec = Proc::spawn("record", rec);
     let end = Instant::now() + Duration::from_secs(30);
@@ -34,6 +36,11 @@ fn a_recording_decodes_with_foxglove_s_reader() {
     assert!(status.success(), "record exited with {status}");
     sim.terminate(Duration::from_secs(5));
 
+    let out = bag.join(format!(
+        "{}_0.mcap",
+        bag.file_name().unwrap().to_string_lossy()
+    ));
+    assert!(bag.join("metadata.yaml").is_file(), "no metadata.yaml");
     let read = Command::new(repo().join(".venv/bin/python"))
         .arg(repo().join("tests/rclpy/read_mcap.py"))
         .arg(&out)
@@ -84,5 +91,46 @@ fn a_recording_decodes_with_foxglove_s_reader() {
     }
     let scene_fields = v["topics"]["/scene"]["fields"].to_string();
     assert!(scene_fields.contains("objects"), "{scene_fields}");
-    let _ = std::fs::remove_file(&out);
+
+    // The folder as a bag: what `ros2 bag info` shows and `ros2 bag play` replays with.
+    let read = Command::new(repo().join(".venv/bin/python"))
+        .arg(repo().join("tests/rclpy/read_bag.py"))
+        .arg(&bag)
+        .output()
+        .expect("running read_bag.py");
+    assert!(
+        read.status.success(),
+        "rosbags could not open the bag: {}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+    let b: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    assert_eq!(b["storage"], "mcap", "{b}");
+    assert_eq!(b["version"], 9, "{b}");
+    let total: u64 = b["topics"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|t| t["count"].as_u64().unwrap())
+        .sum();
+    assert_eq!(b["message_count"].as_u64(), Some(total), "{b}");
+    for (topic, durability, depth) in [
+        ("/scene", "transient_local", 1),
+        ("/robot_description", "transient_local", 1),
+        ("/task_status", "transient_local", 10),
+        ("/joint_states", "volatile", 10),
+    ] {
+        let t = &b["topics"][topic];
+        assert_eq!(t["qos"][0]["durability"], durability, "{topic}: {t}");
+        assert_eq!(t["qos"][0]["reliability"], "reliable", "{topic}: {t}");
+        assert_eq!(t["qos"][0]["depth"], depth, "{topic}: {t}");
+        assert!(
+            t["hash"].as_str().unwrap().starts_with("RIHS01_"),
+            "{topic}: {t}"
+        );
+    }
+    assert_eq!(
+        b["topics"]["/joint_states"]["count"], v["topics"]["/joint_states"]["count"],
+        "both readers count the same messages"
+    );
+    let _ = std::fs::remove_dir_all(&bag);
 }

@@ -148,6 +148,10 @@ pub fn ros_args(data: &[u8]) {
         return;
     };
     args.params_files.clear();
+    // `--help` prints the usage and exits, by design.
+    if args.wants_help() {
+        return;
+    }
     if let Ok(config) = NodeConfig::new("fuzz_node", specs(), args) {
         assert_params_sane(&config.params);
     }

@@ -104,11 +104,21 @@ fn send_signal(pid: u32, signal: i32) {
     }
 }
 
+const USAGE: &str =
+    "usage: launch <launch.yaml> [--set NODE.ARG=VALUE]... [-- extra args for every node]
+
+Starts every node of the launch file as its own process, prefixes their output with the
+node's name, stops them all on Ctrl-C or SIGTERM, and stops the graph (exit 1) when a
+required node dies. --set passes `-p ARG:=VALUE` to one node (e.g. task_planner.planner=llm).
+The launch files of the project: params/launch/{sim,real_arm,standin}.yaml.";
+
 fn main() -> Result<()> {
-    let mut args = std::env::args().skip(1);
-    let file = args
-        .next()
-        .context("usage: launch <launch.yaml> [-- args for every node]")?;
+    let mut args = std::env::args().skip(1).peekable();
+    if args.peek().is_some_and(|a| a == "-h" || a == "--help") {
+        println!("{USAGE}");
+        return Ok(());
+    }
+    let file = args.next().context(USAGE)?;
     let mut extra = Vec::new();
     let mut sets: Vec<(String, String)> = Vec::new();
     while let Some(a) = args.next() {
@@ -120,7 +130,11 @@ fn main() -> Result<()> {
                 let (node, param) = k.split_once('.').context("--set needs NODE.ARG=VALUE")?;
                 sets.push((node.to_string(), format!("{param}:={val}")));
             }
-            other => bail!("unknown argument {other:?}"),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
+            other => bail!("unknown argument {other:?}\n{USAGE}"),
         }
     }
     let text = std::fs::read_to_string(&file).with_context(|| format!("reading {file}"))?;

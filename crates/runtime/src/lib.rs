@@ -6,6 +6,7 @@
 
 pub mod context;
 pub mod dds_health;
+pub mod help;
 pub mod logging;
 pub mod names;
 pub mod node;

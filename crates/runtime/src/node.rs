@@ -61,6 +61,7 @@ impl NodeConfig {
         args: RosArgs,
     ) -> Result<Self, NodeError> {
         let (name, namespace) = Self::name_of(default_name, &args)?;
+        exit_with_usage_if_asked(&name, "", &args, &specs);
         let mut params = ParameterSet::declare(specs)?;
         apply_overrides(&mut params, &fully_qualified(&namespace, &name), &args)?;
         Ok(NodeConfig {
@@ -80,6 +81,7 @@ impl NodeConfig {
     ) -> Result<Self, NodeError> {
         let specs = parameters::declarations(defaults)?;
         let (name, namespace) = Self::name_of(default_name, &args)?;
+        exit_with_usage_if_asked(&name, &parameters::description::<T>(), &args, &specs);
         let check: SetCheck = Arc::new(|set: &ParameterSet| parameters::read::<T>(set).map(|_| ()));
         let mut params = ParameterSet::declare(specs)?.checked_by(check);
         apply_overrides(&mut params, &fully_qualified(&namespace, &name), &args)?;
@@ -147,6 +149,15 @@ impl NodeConfig {
 
 fn fully_qualified(ns: &str, name: &str) -> String {
     format!("{}/{}", ns.trim_end_matches('/'), name)
+}
+
+/// `--help`: the usage on stdout and exit 0, before anything touches DDS or a file (as a
+/// command-line parser's `--help` does).
+fn exit_with_usage_if_asked(name: &str, about: &str, args: &RosArgs, specs: &[ParamSpec]) {
+    if args.wants_help() {
+        print!("{}", crate::help::usage(name, about, specs));
+        std::process::exit(0);
+    }
 }
 
 /// Whether `-p node:name:=value` (or a plain `-p`) is meant for the node `fqn`.

@@ -2,7 +2,9 @@
 //! `~/get_parameter_types`, `~/set_parameters`, `~/set_parameters_atomically`,
 //! `~/describe_parameters`), served from our [`ParameterSet`] so that descriptions,
 //! read-only flags and ranges reach `ros2 param` and rclpy's parameter client.
-//! (ros2-client's own services answer "description missing, not implemented".)
+//! (ros2-client's own services answer "description missing, not implemented".) Every
+//! accepted change is announced on /parameter_events as an `rcl_interfaces/ParameterEvent`,
+//! as rclcpp does.
 
 use std::sync::{Arc, Mutex};
 
@@ -15,7 +17,7 @@ use ros2_client::{
         ListParametersRequest, ListParametersResponse, ListParametersResult,
         SetParametersAtomicallyResponse, SetParametersRequest, SetParametersResponse,
     },
-    Name, Node, Server, ServiceMapping, ServiceTypeName,
+    Name, Node, Publisher, Server, ServiceMapping, ServiceTypeName,
 };
 
 use crate::parameters::{ParamError, ParamType, ParamValue, ParameterSet};
@@ -39,6 +41,9 @@ pub struct ParameterServices {
     describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
     params: Arc<Mutex<ParameterSet>>,
     changes: smol::channel::Sender<ParameterChange>,
+    events: Arc<Publisher<raw::ParameterEvent>>,
+    /// The node's fully qualified name, as ParameterEvent.node carries it.
+    node_name: String,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -82,6 +87,8 @@ impl ParameterServices {
             describe: server!("describe_parameters", "DescribeParameters"),
             params,
             changes,
+            events: node.parameter_events_writer(),
+            node_name: fqn.clone(),
         })
     }
 
@@ -132,11 +139,21 @@ impl ParameterServices {
         let value = from_raw(&p.name, &p.value)?;
         self.params.lock().unwrap().set(&p.name, value.clone())?;
         tracing::info!("parameter {} set to {}", p.name, value);
-        let _ = self.changes.try_send(ParameterChange {
+        let change = ParameterChange {
             name: p.name.clone(),
             value,
-        });
+        };
+        self.announce(std::slice::from_ref(&change));
+        let _ = self.changes.try_send(change);
         Ok(())
+    }
+
+    /// The /parameter_events message of accepted changes.
+    fn announce(&self, changes: &[ParameterChange]) {
+        let event = parameter_event(&self.node_name, std::time::SystemTime::now(), changes);
+        if let Err(e) = self.events.publish(event) {
+            tracing::warn!("/parameter_events: {e:?}");
+        }
     }
 
     fn set_all(&self, ps: &[raw::Parameter]) -> Result<(), ParamError> {
@@ -153,11 +170,34 @@ impl ParameterServices {
         }
         *guard = trial;
         drop(guard);
+        self.announce(&changes);
         for c in changes {
             tracing::info!("parameter {} set to {}", c.name, c.value);
             let _ = self.changes.try_send(c);
         }
         Ok(())
+    }
+}
+
+/// A ParameterEvent of changed (never new or deleted: declarations are fixed) parameters.
+pub(crate) fn parameter_event(
+    node: &str,
+    at: std::time::SystemTime,
+    changes: &[ParameterChange],
+) -> raw::ParameterEvent {
+    let since = at.duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    raw::ParameterEvent {
+        stamp: ros2_client::builtin_interfaces::Time::from_nanos(since.as_nanos() as i64),
+        node: node.to_string(),
+        new_parameters: vec![],
+        changed_parameters: changes
+            .iter()
+            .map(|c| raw::Parameter {
+                name: c.name.clone(),
+                value: to_raw(&c.value),
+            })
+            .collect(),
+        deleted_parameters: vec![],
     }
 }
 

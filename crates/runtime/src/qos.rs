@@ -1,6 +1,6 @@
 //! The QoS profile of every topic in the graph (docs/ARCHITECTURE.md, "The node graph"),
-//! so no endpoint
-//! falls back to the library default (best effort, keep last 1 in ros2-client).
+//! so no endpoint falls back to the library default (best effort, keep last 1 in
+//! ros2-client).
 
 use ros2_client::qos::{Durability, History, QosProfile, Reliability, WhenFull};
 
@@ -20,6 +20,29 @@ fn profile(reliable: bool, transient_local: bool, depth: usize) -> QosProfile {
         },
         history: History::KeepLast { depth },
         ..QosProfile::publisher_default()
+    }
+}
+
+/// The three policies the graph's profiles differ in, as a recorder writes them down
+/// (rosbag2's `offered_qos_profiles`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct QosSummary {
+    pub reliable: bool,
+    pub transient_local: bool,
+    /// Keep-last depth; 0 for keep-all.
+    pub depth: usize,
+}
+
+impl QosSummary {
+    pub fn of(p: &QosProfile) -> Self {
+        QosSummary {
+            reliable: matches!(p.reliability, Reliability::Reliable { .. }),
+            transient_local: matches!(p.durability, Durability::TransientLocal),
+            depth: match p.history {
+                History::KeepLast { depth } => depth,
+                History::KeepAll => 0,
+            },
+        }
     }
 }
 

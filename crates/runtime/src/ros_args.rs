@@ -78,6 +78,11 @@ pub struct RosArgs {
 }
 
 impl RosArgs {
+    /// Whether `-h` or `--help` was given (before, after or inside `--ros-args`).
+    pub fn wants_help(&self) -> bool {
+        self.user_args.iter().any(|a| a == "-h" || a == "--help")
+    }
+
     /// Parse a full argv (argv[0] first).
     pub fn parse<I, S>(argv: I) -> Result<Self, RosArgsError>
     where
@@ -104,6 +109,8 @@ impl RosArgs {
             match arg.as_str() {
                 "--" => in_ros = false,
                 "--ros-args" => {}
+                // Asked for inside the block too, as `rcl` accepts it there.
+                "-h" | "--help" => out.user_args.push("--help".to_string()),
                 "-p" | "--param" => {
                     let v = value_of(&arg)?;
                     let (node, name, value) = split_assignment(&arg, &v)?;

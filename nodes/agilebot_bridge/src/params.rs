@@ -13,8 +13,10 @@ use crate::gripper::GripperModel;
 use crate::limits::{LimitsError, MotionLimits};
 use crate::readiness::ReadinessRules;
 
-/// agilebot_bridge's parameters. Only the operator's requests (servo_on, reset_alarms) and
-/// the speed override change live.
+/// The real GBT-C5A behind sim_node's topics: velocity commands streamed as 1 ms position
+/// setpoints to a sidecar on Agilebot's Python SDK, with velocity and acceleration caps,
+/// watchdogs and a readiness gate. Parameters: params/agilebot_bridge.yaml; only the
+/// operator's requests (servo_on, reset_alarms) and the speed override change live.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(extend("readOnly" = true))]

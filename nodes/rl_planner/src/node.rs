@@ -16,7 +16,11 @@ use crate::execution::{
     TakenTasks, TaskOutcome,
 };
 
-/// rl_planner's parameters (params/rl_planner.yaml). The move's limits can change live.
+/// Executes each plan from /subgoals on the arm, sub-goal by sub-goal: the PPO reach
+/// policy in free space, a precision servo for the last centimetres, gripper steps
+/// confirmed from the finger joints; /joint_velocity_cmd and /gripper_cmd at the control
+/// rate, /task_status throughout. Parameters: params/rl_planner.yaml; a move's limits
+/// change live.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(extend("readOnly" = true))]

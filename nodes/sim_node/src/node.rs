@@ -12,7 +12,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::executor::SimExecutor;
 
-/// sim_node's parameters (params/sim_node.yaml). Only the watchdog can change live.
+/// The GBT-C5A in rapier physics, with the real arm's topics: /joint_velocity_cmd and
+/// /gripper_cmd in; /joint_states, /scene, /robot_description and /clock out. Commands
+/// are clamped to the joint limits and the arm stops when they stop (watchdog_timeout).
+/// Parameters: params/sim_node.yaml; only the watchdog changes live.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(extend("readOnly" = true))]

@@ -113,6 +113,9 @@ pub struct Planned {
     pub planner: BackendKind,
     /// How it went, for /task_status and the log ("2 LLM answers, repaired", fallback notes).
     pub note: String,
+    /// The instruction's goal holds already ("the red block is in the blue bin"): the plan
+    /// is empty and the task succeeds without motion.
+    pub already_done: Option<String>,
 }
 
 #[derive(Debug, Error)]
@@ -135,6 +138,8 @@ pub enum Backend {
         // Boxed: the LLM planner (client, templates) is several times the offline one.
         planner: Box<LlmPlanner>,
         fallback: Option<OfflinePlanner>,
+        /// Reads the instruction first, to tell a goal that holds already (no LLM call).
+        reader: OfflinePlanner,
     },
 }
 
@@ -142,7 +147,9 @@ impl fmt::Debug for Backend {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Offline(_) => f.write_str("Backend::Offline"),
-            Self::Llm { planner, fallback } => f
+            Self::Llm {
+                planner, fallback, ..
+            } => f
                 .debug_struct("Backend::Llm")
                 .field("planner", planner)
                 .field("fallback_offline", &fallback.is_some())
@@ -167,10 +174,15 @@ impl Backend {
         let fallback = settings
             .fallback_offline
             .then(|| OfflinePlanner::new(limits.clone()));
+        let reader = OfflinePlanner::new(limits.clone());
         let planner = Box::new(
             LlmPlanner::new(client, templates, limits).with_max_repairs(settings.max_repairs),
         );
-        Ok(Self::Llm { planner, fallback })
+        Ok(Self::Llm {
+            planner,
+            fallback,
+            reader,
+        })
     }
 
     pub fn kind(&self) -> BackendKind {
@@ -182,13 +194,28 @@ impl Backend {
 
     /// Plans one instruction; blocks for the LLM round trips with the LLM backend.
     pub fn plan(&self, instruction: &str, scene: &Scene) -> Result<Planned, PlanFailure> {
+        let reader = match self {
+            Self::Offline(p) => p,
+            Self::Llm { reader, .. } => reader,
+        };
+        if let Some(done) = reader.already_done(instruction, scene) {
+            return Ok(Planned {
+                plan: Plan::default(),
+                planner: self.kind(),
+                note: String::new(),
+                already_done: Some(done),
+            });
+        }
         match self {
             Self::Offline(p) => Ok(Planned {
                 plan: p.plan(instruction, scene)?,
                 planner: BackendKind::Offline,
                 note: String::new(),
+                already_done: None,
             }),
-            Self::Llm { planner, fallback } => match planner.plan(instruction, scene) {
+            Self::Llm {
+                planner, fallback, ..
+            } => match planner.plan(instruction, scene) {
                 Ok(o) => Ok(Planned {
                     plan: o.plan,
                     planner: BackendKind::Llm,
@@ -198,6 +225,7 @@ impl Backend {
                         o.attempts,
                         if o.repaired { ", repaired" } else { "" }
                     ),
+                    already_done: None,
                 }),
                 Err(e) => match fallback {
                     Some(offline) if is_unreachable(&e) => {
@@ -214,6 +242,7 @@ impl Backend {
                                     "offline fallback (llm.fallback_offline): the LLM was \
                                      unreachable: {e}"
                                 ),
+                                already_done: None,
                             }),
                             Err(offline) => Err(PlanFailure::Fallback {
                                 llm: Box::new(e),

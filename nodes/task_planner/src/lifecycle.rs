@@ -5,8 +5,12 @@
 //! passes, so the node's main only wires topics.
 //!
 //! `P` is the plan as handed over (the node's `SubgoalArray`), kept for its re-sends.
+//!
+//! The same instruction while its task is still going is the same request: `ros2 topic
+//! pub /instruction ...` repeats it every second, and each copy must not start a task that
+//! pre-empts the last.
 
-use std::collections::{BTreeSet, VecDeque};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::time::{Duration, Instant};
 
 use arm_cell::TaskState;
@@ -64,6 +68,8 @@ pub struct TaskLifecycle<P> {
     count: u64,
     /// Accepted and not yet planned (queued or being planned).
     planning: BTreeSet<String>,
+    /// Every task not ended yet, with its instruction.
+    active: BTreeMap<String, String>,
     pending: VecDeque<Pending<P>>,
     supervisor: ExecutionSupervisor<P>,
 }
@@ -77,6 +83,7 @@ impl<P> TaskLifecycle<P> {
             session,
             count: 0,
             planning: BTreeSet::new(),
+            active: BTreeMap::new(),
             pending: VecDeque::new(),
             supervisor,
         }
@@ -99,9 +106,16 @@ impl<P> TaskLifecycle<P> {
     /// An instruction arrived: a new task, PLANNING, then queued for the planner — or
     /// FAILED at once when it is too long or the queue is full.
     pub fn on_instruction(&mut self, text: &str) -> Vec<Output> {
+        let text = text.trim().to_string();
+        if let Some((task_id, _)) = self.active.iter().find(|(_, t)| **t == text) {
+            tracing::info!(
+                "{task_id}: instruction {:?} again while it runs: the same request",
+                truncate(&text, 120)
+            );
+            return Vec::new();
+        }
         self.count += 1;
         let task_id = format!("task-{}-{}", self.session, self.count);
-        let text = text.trim().to_string();
         tracing::info!("{task_id}: instruction {:?}", truncate(&text, 120));
         let mut out = vec![status(
             &task_id,
@@ -128,6 +142,7 @@ impl<P> TaskLifecycle<P> {
             return out;
         }
         self.planning.insert(task_id.clone());
+        self.active.insert(task_id.clone(), text.clone());
         out.push(Output::Plan {
             task_id,
             instruction: text,
@@ -138,7 +153,21 @@ impl<P> TaskLifecycle<P> {
     /// The planner failed the task.
     pub fn on_planning_failed(&mut self, task_id: &str, reason: String) -> Vec<Output> {
         self.planning.remove(task_id);
+        self.active.remove(task_id);
         vec![status(task_id, TaskState::Failed, 0, reason)]
+    }
+
+    /// The instruction's goal holds already: the task succeeds at once, nothing moves.
+    pub fn on_already_done(&mut self, task_id: &str, what_holds: &str) -> Vec<Output> {
+        self.planning.remove(task_id);
+        self.active.remove(task_id);
+        tracing::info!("{task_id}: nothing to do: {what_holds}");
+        vec![status(
+            task_id,
+            TaskState::Succeeded,
+            0,
+            format!("nothing to do: {what_holds} already; the arm did not move"),
+        )]
     }
 
     /// The planner made a plan of `total` sub-goals (`by` names the planner); it waits for
@@ -158,6 +187,9 @@ impl<P> TaskLifecycle<P> {
     /// A /task_status from anyone. Only the executor reports EXECUTING or an end; this
     /// node's own statuses about a handed-over task are PLANNING.
     pub fn on_task_status(&mut self, task_id: &str, state: Option<TaskState>, now: Instant) {
+        if state.is_some_and(TaskState::is_terminal) {
+            self.active.remove(task_id);
+        }
         match state {
             Some(TaskState::Planning) => {}
             Some(s) => self
@@ -184,6 +216,7 @@ impl<P> TaskLifecycle<P> {
             }
             let p = self.pending.pop_front().expect("front exists");
             if !executor_matched {
+                self.active.remove(&p.task_id);
                 out.push(status(
                     &p.task_id,
                     TaskState::Failed,
@@ -194,6 +227,7 @@ impl<P> TaskLifecycle<P> {
                 continue;
             }
             if let Err(e) = send(&p.plan) {
+                self.active.remove(&p.task_id);
                 out.push(status(
                     &p.task_id,
                     TaskState::Failed,
@@ -215,6 +249,7 @@ impl<P> TaskLifecycle<P> {
             ));
         }
         for lost in self.supervisor.silent(now) {
+            self.active.remove(&lost.task_id);
             out.push(status(&lost.task_id, TaskState::Failed, 0, lost.reason()));
         }
         for (task_id, plan) in self.supervisor.due_for_resend(now) {
@@ -228,6 +263,7 @@ impl<P> TaskLifecycle<P> {
 
     /// The node stops: every task not yet handed over fails, saying nothing was executed.
     pub fn shut_down(&mut self) -> Vec<Output> {
+        self.active.clear();
         let planning = std::mem::take(&mut self.planning)
             .into_iter()
             .map(|id| (id, 0));
@@ -345,6 +381,49 @@ mod tests {
     }
 
     #[test]
+    fn the_same_instruction_while_its_task_runs_is_the_same_request() {
+        let mut life = TaskLifecycle::new(config(), 1);
+        let t0 = Instant::now();
+        let id = planned_id(&life.on_instruction("put the red block in the blue bin"));
+        // ros2 topic pub repeats it every second: planning, handed over, executing.
+        assert!(life
+            .on_instruction("put the red block in the blue bin ")
+            .is_empty());
+        life.on_planned(&id, "plan", 9, "x".into(), t0);
+        assert!(life
+            .on_instruction("put the red block in the blue bin")
+            .is_empty());
+        life.tick(t0, true, |_| Ok(()));
+        life.on_task_status(&id, Some(TaskState::Executing), t0);
+        assert!(life
+            .on_instruction("put the red block in the blue bin")
+            .is_empty());
+        // Another instruction is another task; the same one after the end is a new task.
+        assert_eq!(
+            planned_id(&life.on_instruction("put the green block in the red bin")),
+            "task-1-2"
+        );
+        life.on_task_status(&id, Some(TaskState::Succeeded), t0);
+        assert_eq!(
+            planned_id(&life.on_instruction("put the red block in the blue bin")),
+            "task-1-3"
+        );
+    }
+
+    #[test]
+    fn an_instruction_whose_goal_holds_succeeds_at_once_saying_so() {
+        let mut life: TaskLifecycle<&str> = TaskLifecycle::new(config(), 1);
+        let id = planned_id(&life.on_instruction("put the red block in the blue bin"));
+        let out = life.on_already_done(&id, "the red block is in the blue bin");
+        assert!(
+            matches!(&out[..], [Output::Status { state: TaskState::Succeeded, message, .. }] if message.contains("the red block is in the blue bin") && message.contains("did not move")),
+            "{out:?}"
+        );
+        assert!(!life.is_busy());
+        planned_id(&life.on_instruction("put the red block in the blue bin"));
+    }
+
+    #[test]
     fn a_plan_with_no_executor_fails_after_the_wait() {
         let mut life = TaskLifecycle::new(config(), 1);
         let t0 = Instant::now();
@@ -381,16 +460,16 @@ mod tests {
         assert_eq!(states(&out)[1].1, TaskState::Failed);
         assert!(!out.iter().any(|o| matches!(o, Output::Plan { .. })));
         // One being planned plus queue_size (2) waiting; the fourth is refused.
-        for _ in 0..3 {
-            planned_id(&life.on_instruction("go"));
+        for i in 0..3 {
+            planned_id(&life.on_instruction(&format!("go {i}")));
         }
-        let out = life.on_instruction("go");
+        let out = life.on_instruction("go 3");
         assert!(
             matches!(&out[1], Output::Status { state: TaskState::Failed, message, .. } if message.contains("planner busy"))
         );
         // A planning failure frees a place.
         life.on_planning_failed("task-1-2", "no such block".into());
-        planned_id(&life.on_instruction("go"));
+        planned_id(&life.on_instruction("go 4"));
     }
 
     #[test]

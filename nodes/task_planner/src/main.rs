@@ -30,6 +30,11 @@ enum Planned {
         planner: &'static str,
         by: String,
     },
+    /// The goal holds already: nothing to execute.
+    Done {
+        task_id: String,
+        what_holds: String,
+    },
     Failed {
         task_id: String,
         reason: String,
@@ -76,6 +81,10 @@ fn main() -> Result<()> {
                         reason: "no /scene received: nothing to plan against".into(),
                     },
                     Some(scene) => match backend.plan(&job.instruction, scene) {
+                        Ok(planned) if planned.already_done.is_some() => Planned::Done {
+                            task_id: job.task_id,
+                            what_holds: planned.already_done.unwrap_or_default(),
+                        },
                         Ok(planned) => Planned::Plan {
                             task_id: job.task_id,
                             instruction: job.instruction,
@@ -159,6 +168,10 @@ fn main() -> Result<()> {
                 Planned::Failed { task_id, reason } => {
                     publish(life.on_planning_failed(&task_id, reason))
                 }
+                Planned::Done {
+                    task_id,
+                    what_holds,
+                } => publish(life.on_already_done(&task_id, &what_holds)),
                 Planned::Plan {
                     task_id,
                     instruction,

@@ -14,8 +14,11 @@ use crate::llm_planner::DEFAULT_MAX_REPAIRS;
 use crate::prompt::{PromptError, PromptTemplates};
 use crate::safety::SafetyLimits;
 
-/// task_planner's parameters (params/task_planner.yaml). The key is read from
-/// DEEPSEEK_API_KEY only; it never goes into a parameter or a log.
+/// Turns an instruction on /instruction ("put the red block in the blue bin", English or
+/// Chinese) into a validated plan on /subgoals, with the offline planner or an LLM
+/// (DeepSeek by default; the key is read from DEEPSEEK_API_KEY only and never goes into a
+/// parameter or a log), and follows the task on /task_status. Parameters:
+/// params/task_planner.yaml.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(extend("readOnly" = true))]

@@ -88,6 +88,13 @@ fn block_places(scene: &apm::Scene) -> Vec<(String, [f64; 3], Option<String>)> {
         .collect()
 }
 
+const USAGE: &str = "usage: instruct \"<instruction>\" [--timeout SECONDS] [--json] [--path-png FILE] [--ros-args ...]
+
+Publishes the instruction on /instruction (task_planner plans it, rl_planner executes it),
+prints the plan and each sub-goal from /task_status, then the outcome and where every block
+ended up. Exit code 0 on SUCCEEDED, 1 on FAILED or CANCELLED, 2 on timeout. --path-png draws
+the tool's path over the scene.";
+
 fn main() -> Result<()> {
     let mut words = Vec::new();
     let mut timeout = 120.0;
@@ -104,6 +111,10 @@ fn main() -> Result<()> {
                     .ok_or_else(|| anyhow::anyhow!("--timeout needs seconds"))?
             }
             "--json" => json = true,
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
             "--path-png" => {
                 path_png = Some(
                     it.next()
@@ -119,7 +130,7 @@ fn main() -> Result<()> {
     }
     let text = words.join(" ");
     if text.trim().is_empty() {
-        bail!("usage: instruct \"<instruction>\" [--timeout S] [--json]");
+        bail!("{USAGE}");
     }
     let args = RosArgs::parse(ros)?;
     arm_planner_runtime::logging::init(args.log_level, args.stdout_logs.unwrap_or(false));

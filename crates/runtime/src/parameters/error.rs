@@ -29,6 +29,12 @@ pub enum ParamError {
         key: String,
         known: String,
     },
+    #[error("wrong parameter type: parameter '{key}' is of type {declared}, setting it to {given} is not allowed")]
+    TypeChange {
+        key: String,
+        declared: ParamType,
+        given: ParamType,
+    },
     #[error("parameter '{key}' is read-only; it is set at start-up (params file or -p)")]
     ReadOnly { key: String },
     #[error("parameter '{key}' was not declared")]

@@ -12,7 +12,7 @@ mod value;
 
 pub use declaration::ParamSpec;
 pub use error::ParamError;
-pub use schema::{declarations, read, NodeParameters};
+pub use schema::{declarations, description, read, NodeParameters};
 pub use set::{ParameterSet, SetCheck, USE_SIM_TIME};
 pub use value::{FromParam, ParamType, ParamValue};
 

@@ -36,6 +36,18 @@ pub fn declarations<T: NodeParameters>(defaults: &T) -> Result<Vec<ParamSpec>, P
     Ok(out)
 }
 
+/// What the struct's doc comment says (a node's `--help` opens with it).
+pub fn description<T: NodeParameters>() -> String {
+    serde_json::to_value(schemars::schema_for!(T))
+        .ok()
+        .and_then(|v| {
+            v.get("description")
+                .and_then(Value::as_str)
+                .map(str::to_string)
+        })
+        .unwrap_or_default()
+}
+
 /// The current values of `set` as a `T`. The names read are `T`'s; an error names the
 /// parameter whose value `T` refuses.
 pub fn read<T: NodeParameters>(set: &ParameterSet) -> Result<T, ParamError> {

@@ -112,6 +112,14 @@ impl ParameterSet {
                 key: key.to_string(),
             });
         }
+        // As rclcpp: a live change keeps the type (start-up overrides may widen an integer).
+        if value.param_type() != spec.param_type() {
+            return Err(ParamError::TypeChange {
+                key: key.to_string(),
+                declared: spec.param_type(),
+                given: value.param_type(),
+            });
+        }
         let new = check_value("set_parameters", spec, value)?;
         self.replace_checked(key, new, "set_parameters")
     }

@@ -108,11 +108,11 @@ fn malformed_yaml_is_a_file_error() {
 #[test]
 fn live_set_checks_type_range_and_read_only() {
     let mut p = set();
-    assert!(p.set("control_rate", ParamValue::Integer(30)).is_ok());
+    assert!(p.set("control_rate", ParamValue::Double(30.0)).is_ok());
     assert_eq!(p.get::<f64>("control_rate").unwrap(), 30.0);
     assert!(matches!(
         p.set("control_rate", ParamValue::String("x".into())),
-        Err(ParamError::WrongType { .. })
+        Err(ParamError::TypeChange { .. })
     ));
     assert!(matches!(
         p.set("control_rate", ParamValue::Double(0.0)),
@@ -135,6 +135,34 @@ fn live_set_checks_type_range_and_read_only() {
         30.0,
         "failed sets change nothing"
     );
+}
+
+/// Found with `ros2 param set /rl_planner move_timeout 20` (an integer): accepted, where
+/// rclcpp refuses a live change of a parameter's type.
+#[test]
+fn a_live_set_that_changes_the_type_is_refused_as_rclcpp_does() {
+    let mut p = set();
+    let err = p
+        .set("control_rate", ParamValue::Integer(30))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("control_rate") && err.contains("double") && err.contains("integer"),
+        "{err}"
+    );
+    assert_eq!(
+        p.get::<f64>("control_rate").unwrap(),
+        60.0,
+        "nothing changed"
+    );
+    // At start-up an integer still fills a double, as a params file writes `rate: 60`.
+    p.apply_yaml(
+        "/sim_node",
+        "sim_node:\n  ros__parameters:\n    control_rate: 120\n",
+        "f.yaml",
+    )
+    .unwrap();
+    assert_eq!(p.get::<f64>("control_rate").unwrap(), 120.0);
 }
 
 #[test]

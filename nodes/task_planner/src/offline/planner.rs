@@ -77,6 +77,34 @@ impl OfflinePlanner {
         Ok(out)
     }
 
+    /// When the instruction is understood and every block it names already rests in the
+    /// bin it should go to, what already holds ("the red block is in the blue bin"); the
+    /// task then succeeds without motion. Moves onto the table never count as done: any
+    /// free spot would do, so the instruction means a move.
+    pub fn already_done(&self, instruction: &str, scene: &Scene) -> Option<String> {
+        let assignments = self.interpret(instruction, scene).ok()?;
+        let mut held = Vec::new();
+        for a in &assignments {
+            let Destination::Bin(bin_id) = &a.destination else {
+                return None;
+            };
+            let block = scene.object(&a.object_id)?;
+            let bin = scene.object(bin_id)?;
+            let inside = bin
+                .footprint_contains(block.position, -0.5 * block.size[0].min(block.size[1]))
+                && block.position[2] < bin.top_z();
+            if !inside {
+                return None;
+            }
+            held.push(format!(
+                "the {} is in the {}",
+                block.describe(),
+                bin.describe()
+            ));
+        }
+        (!held.is_empty()).then(|| held.join(", "))
+    }
+
     /// Interprets the instruction and plans it; the plan has passed [`validate`].
     pub fn plan(&self, instruction: &str, scene: &Scene) -> Result<Plan, InstructionError> {
         let assignments = self.interpret(instruction, scene)?;

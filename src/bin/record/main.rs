@@ -1,8 +1,11 @@
-//! `record`: records the graph's topics to an MCAP file (ROS 2 CDR messages with their
-//! `ros2msg` schemas, the layout `ros2 bag` and Foxglove read) until SIGINT/SIGTERM or
-//! `--duration` seconds.
+//! `record`: records the graph's topics into a rosbag2 folder — `<name>_0.mcap` (ROS 2 CDR
+//! messages with their `ros2msg` schemas and the QoS their publishers offer, the layout
+//! rosbag2's MCAP storage writes) and `metadata.yaml` — until SIGINT/SIGTERM or
+//! `--duration` seconds. `ros2 bag info`, `ros2 bag play`, Foxglove and rosbags read it.
 //!
-//!   record runs/demo/run.mcap [--duration 60] [--ros-args ...]
+//!   record runs/demo/bag [--duration 60] [--ros-args ...]
+
+mod bag;
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -11,6 +14,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
 use arm_planner_msgs::{arm_planner_msgs as apm, sensor_msgs, std_msgs};
+use arm_planner_runtime::qos::QosSummary;
 use arm_planner_runtime::{qos, NodeConfig, RosArgs, RosNode};
 use ros2_client::Subscription;
 use roslibrust::RosMessageType;
@@ -18,12 +22,21 @@ use serde::{de::DeserializeOwned, Serialize};
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
 
+const USAGE: &str = "usage: record <bag folder> [--duration SECONDS] [--ros-args ...]
+
+Records /instruction, /subgoals, /task_status, /joint_states, /joint_velocity_cmd,
+/gripper_cmd, /scene and /robot_description into a new rosbag2 folder (<name>_0.mcap and
+metadata.yaml), until Ctrl-C or --duration seconds. The folder must not exist yet.";
+
 /// One recorded topic: its subscription and MCAP channel.
 struct Channel<T> {
     sub: Subscription<T>,
     id: u16,
     sequence: u32,
     count: u64,
+    topic: bag::RecordedTopic,
+    /// Receive time of the first message (ns since the epoch).
+    first: Option<u64>,
 }
 
 /// `pkg/Type` → `pkg/msg/Type`, the name rosbag2 gives ROS 2 schemas.
@@ -48,12 +61,26 @@ fn open<T: RosMessageType + DeserializeOwned + 'static>(
         d.definition.as_bytes(),
     )?;
     let full = node.resolve(topic)?;
-    let id = writer.add_channel(schema, &full, "cdr", &BTreeMap::new())?;
+    let qos = QosSummary::of(&profile);
+    // What rosbag2 keeps per channel: a replay offers the topic with the same QoS.
+    let metadata = BTreeMap::from([(
+        "offered_qos_profiles".to_string(),
+        bag::offered_qos_profiles(&qos),
+    )]);
+    let id = writer.add_channel(schema, &full, "cdr", &metadata)?;
     Ok(Channel {
         sub: node.subscription::<T>(topic, profile)?,
         id,
         sequence: 0,
         count: 0,
+        first: None,
+        topic: bag::RecordedTopic {
+            name: full,
+            type_name: schema_name(d.ros_type_name),
+            qos,
+            type_hash: bag::rihs01(d.ros2_hash),
+            message_count: 0,
+        },
     })
 }
 
@@ -74,12 +101,22 @@ fn cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>> {
     Ok(out)
 }
 
+impl<T> Channel<T> {
+    /// The topic as the bag's metadata lists it, and when its first message came.
+    fn done(self) -> (bag::RecordedTopic, Option<u64>) {
+        let mut topic = self.topic;
+        topic.message_count = self.count;
+        (topic, self.first)
+    }
+}
+
 fn drain<T: Serialize + DeserializeOwned + 'static>(
     c: &mut Channel<T>,
     writer: &mut McapWriter,
 ) -> Result<()> {
     while let Ok(Some((msg, _))) = c.sub.take() {
         let t = now_nanos();
+        c.first.get_or_insert(t);
         let header = mcap::records::MessageHeader {
             channel_id: c.id,
             sequence: c.sequence,
@@ -94,7 +131,7 @@ fn drain<T: Serialize + DeserializeOwned + 'static>(
 }
 
 fn main() -> Result<()> {
-    let mut file = None;
+    let mut folder = None;
     let mut duration: Option<f64> = None;
     let mut ros: Vec<String> = vec!["record".into()];
     let mut it = std::env::args().skip(1);
@@ -111,15 +148,29 @@ fn main() -> Result<()> {
                 ros.push(a);
                 ros.extend(it.by_ref());
             }
-            _ if file.is_none() => file = Some(a),
-            other => anyhow::bail!("unexpected argument {other:?}"),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
+            _ if a.starts_with('-') => anyhow::bail!("unknown option {a:?}\n{USAGE}"),
+            _ if folder.is_none() => folder = Some(std::path::PathBuf::from(a)),
+            other => anyhow::bail!("unexpected argument {other:?}\n{USAGE}"),
         }
     }
-    let file = file.context("usage: record <file.mcap> [--duration S]")?;
+    let folder = folder.context(USAGE)?;
+    if folder.exists() {
+        anyhow::bail!(
+            "{} exists already: a recording goes into a new folder",
+            folder.display()
+        );
+    }
     let args = RosArgs::parse(ros)?;
     arm_planner_runtime::logging::init(args.log_level, args.stdout_logs.unwrap_or(true));
     let mut node = RosNode::start(NodeConfig::new("record", vec![], args)?)?;
-    let out = File::create(&file).with_context(|| format!("creating {file}"))?;
+    std::fs::create_dir_all(&folder).with_context(|| format!("creating {}", folder.display()))?;
+    let file_name = bag::storage_file_name(&folder);
+    let file = folder.join(&file_name);
+    let out = File::create(&file).with_context(|| format!("creating {}", file.display()))?;
     // Profile "ros2": what rosbag2's MCAP storage writes and readers key on.
     let mut writer = mcap::WriteOptions::new()
         .profile("ros2")
@@ -150,7 +201,7 @@ fn main() -> Result<()> {
     node.spawn_background()?;
     let shutdown = node.shutdown();
     let end = duration.map(|d| Instant::now() + Duration::from_secs_f64(d));
-    tracing::info!("recording to {file}");
+    tracing::info!("recording to {}", folder.display());
     while !shutdown.requested() && end.is_none_or(|e| Instant::now() < e) {
         drain(&mut instruction, &mut writer)?;
         drain(&mut subgoals, &mut writer)?;
@@ -162,18 +213,35 @@ fn main() -> Result<()> {
         drain(&mut description, &mut writer)?;
         std::thread::sleep(Duration::from_millis(5));
     }
-    writer.finish()?;
-    let counts = [
-        ("/instruction", instruction.count),
-        ("/subgoals", subgoals.count),
-        ("/task_status", status.count),
-        ("/joint_states", joints.count),
-        ("/joint_velocity_cmd", velocity.count),
-        ("/gripper_cmd", gripper.count),
-        ("/scene", scene.count),
-        ("/robot_description", description.count),
+    let recorded: Vec<(bag::RecordedTopic, Option<u64>)> = vec![
+        instruction.done(),
+        subgoals.done(),
+        status.done(),
+        joints.done(),
+        velocity.done(),
+        gripper.done(),
+        scene.done(),
+        description.done(),
     ];
-    let summary: Vec<String> = counts.iter().map(|(t, n)| format!("{t} {n}")).collect();
-    println!("recorded {file}: {}", summary.join(", "));
+    let end = now_nanos();
+    let start = recorded.iter().filter_map(|(_, t)| *t).min().unwrap_or(end);
+    let topics: Vec<bag::RecordedTopic> = recorded.into_iter().map(|(t, _)| t).collect();
+    writer.write_metadata(&mcap::records::Metadata {
+        name: "rosbag2".into(),
+        metadata: BTreeMap::from([(
+            "serialized_metadata".to_string(),
+            bag::serialized_metadata(&file_name, start, end, &topics),
+        )]),
+    })?;
+    writer.finish()?;
+    std::fs::write(
+        folder.join("metadata.yaml"),
+        bag::metadata_yaml(&file_name, start, end, &topics),
+    )?;
+    let summary: Vec<String> = topics
+        .iter()
+        .map(|t| format!("{} {}", t.name, t.message_count))
+        .collect();
+    println!("recorded {}: {}", folder.display(), summary.join(", "));
     Ok(())
 }
