@@ -15,3 +15,7 @@ rl_planner:
     workspace:
       min: [0.15, -0.5, 0.02]
       max: [0.75, 0.5, 0.6]
+    # Each plan's motion is previewed against /scene when it arrives; one that would bring
+    # an arm link (the tool) nearer than this to an object is refused before the arm moves.
+    clearance_margin: 0.01
+    tool_clearance_margin: 0.003

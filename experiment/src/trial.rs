@@ -229,7 +229,7 @@ pub fn placement(world: &SimWorld, scenario: &Scenario) -> Placement {
     };
     let p = pose.translation.vector;
     let bin = scenario.object(&scenario.bin);
-    let wall = world.config().bin_wall_thickness;
+    let wall = arm_cell::BIN_WALL_THICKNESS;
     let inside = (0..2).all(|k| (p[k] - bin.position[k]).abs() < 0.5 * bin.size[k] - wall)
         && p[2] < bin.top_z();
     if inside {

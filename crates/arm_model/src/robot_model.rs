@@ -55,6 +55,46 @@ pub enum RobotModelError {
     },
     #[error("{source_name}: no joint named `{joint}`")]
     UnknownJoint { source_name: String, joint: String },
+    #[error("{source_name}: link `{link}`: collision geometry {problem}")]
+    InvalidGeometry {
+        source_name: String,
+        link: String,
+        problem: String,
+    },
+}
+
+/// A link's collision shape as the URDF gives it, in its `<collision><origin>` frame.
+/// Cylinders and capsules have their axis along that frame's z, as URDF defines them.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LinkShape {
+    /// Full extents (m).
+    Box {
+        size: [f64; 3],
+    },
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    /// `length` is the cylinder part between the two hemispheres.
+    Capsule {
+        radius: f64,
+        length: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
+    Mesh {
+        filename: String,
+    },
+}
+
+/// One `<collision>` element of a link of the arm (chain links and fingers).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkCollision {
+    pub link: String,
+    /// The shape's frame relative to the link frame.
+    pub origin: Isometry3<f64>,
+    pub shape: LinkShape,
 }
 
 /// How a joint moves. Continuous URDF joints are revolute joints without position limits.
@@ -97,6 +137,8 @@ pub struct RobotModel {
     arm: [usize; ARM_DOF],
     /// Prismatic joints hanging off the chain (the gripper fingers).
     gripper: Vec<JointModel>,
+    /// The collision elements of the chain's links and the fingers, in URDF order.
+    collisions: Vec<LinkCollision>,
 }
 
 impl RobotModel {
@@ -228,12 +270,27 @@ impl RobotModel {
             }
         }
 
+        let mut body_links: Vec<&str> = vec![base];
+        body_links.extend(chain.iter().map(|j| j.child_link.as_str()));
+        body_links.extend(gripper.iter().map(|j| j.child_link.as_str()));
+        let mut collisions = Vec::new();
+        for link in robot
+            .links
+            .iter()
+            .filter(|l| body_links.contains(&l.name.as_str()))
+        {
+            for element in &link.collision {
+                collisions.push(convert_collision(&link.name, element, &source_name)?);
+            }
+        }
+
         Ok(Self {
             name: robot.name.clone(),
             source_name,
             chain,
             arm,
             gripper,
+            collisions,
         })
     }
 
@@ -285,6 +342,12 @@ impl RobotModel {
     /// The gripper's prismatic finger joints (joints off the chain).
     pub fn gripper_joints(&self) -> &[JointModel] {
         &self.gripper
+    }
+
+    /// The collision shapes of the arm's links: the chain from the base to the tip and the
+    /// fingers.
+    pub fn link_collisions(&self) -> &[LinkCollision] {
+        &self.collisions
     }
 
     /// A joint of the chain or the gripper, by name.
@@ -373,6 +436,58 @@ fn pose_to_isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
         Translation3::new(x, y, z),
         UnitQuaternion::from_euler_angles(roll, pitch, yaw),
     )
+}
+
+fn convert_collision(
+    link: &str,
+    element: &urdf_rs::Collision,
+    source_name: &str,
+) -> Result<LinkCollision, RobotModelError> {
+    let invalid = |problem: String| RobotModelError::InvalidGeometry {
+        source_name: source_name.to_owned(),
+        link: link.to_owned(),
+        problem,
+    };
+    use urdf_rs::Geometry as G;
+    let shape = match &element.geometry {
+        G::Box { size } => LinkShape::Box { size: size.0 },
+        G::Cylinder { radius, length } => LinkShape::Cylinder {
+            radius: *radius,
+            length: *length,
+        },
+        G::Capsule { radius, length } => LinkShape::Capsule {
+            radius: *radius,
+            length: *length,
+        },
+        G::Sphere { radius } => LinkShape::Sphere { radius: *radius },
+        G::Mesh { filename, .. } => LinkShape::Mesh {
+            filename: filename.clone(),
+        },
+    };
+    let dimensions: Vec<f64> = match &shape {
+        LinkShape::Box { size } => size.to_vec(),
+        LinkShape::Cylinder { radius, length } | LinkShape::Capsule { radius, length } => {
+            vec![*radius, *length]
+        }
+        LinkShape::Sphere { radius } => vec![*radius],
+        LinkShape::Mesh { .. } => vec![],
+    };
+    if let Some(d) = dimensions.iter().find(|d| !(d.is_finite() && **d >= 0.0)) {
+        return Err(invalid(format!(
+            "has a dimension {d} (must be finite, not negative)"
+        )));
+    }
+    let origin = pose_to_isometry(&element.origin);
+    if !origin.translation.vector.iter().all(|v| v.is_finite())
+        || !origin.rotation.coords.iter().all(|v| v.is_finite())
+    {
+        return Err(invalid("origin is not finite".to_owned()));
+    }
+    Ok(LinkCollision {
+        link: link.to_owned(),
+        origin,
+        shape,
+    })
 }
 
 fn convert_joint(joint: &urdf_rs::Joint, source_name: &str) -> Result<JointModel, RobotModelError> {

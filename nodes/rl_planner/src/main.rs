@@ -8,12 +8,13 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 use arm_cell::{AssetRoot, TaskState};
-use arm_model::RobotModel;
+use arm_model::collision::ArmBody;
+use arm_model::{KinematicArm, RobotModel};
 use arm_planner_msgs::arm_planner_msgs as apm;
 use arm_planner_msgs::convert::task_status;
 use arm_planner_msgs::sensor_msgs;
 use arm_planner_runtime::{header, qos, RosNode};
-use rl_planner::execution::{ExecutorTick, SubgoalExecutor};
+use rl_planner::execution::{ExecutorTick, MotionPreview, SubgoalExecutor};
 use rl_planner::node::{status_message, JointMap};
 use rl_planner::{ActorCritic, ExecutionNode, RlPlannerParams};
 
@@ -30,12 +31,22 @@ fn main() -> Result<()> {
     let policy = ActorCritic::load_with_card(&model, &PathBuf::from(&params.reach_policy))?;
     let checker = params.plan_checker(&model).map_err(anyhow::Error::msg)?;
     let executor = SubgoalExecutor::new(params.execution_config(), policy, &model);
+    // The preview runs the same policy on its own executor, so a running task is untouched.
+    let preview_policy = ActorCritic::load_with_card(&model, &PathBuf::from(&params.reach_policy))?;
+    let preview = MotionPreview::new(
+        SubgoalExecutor::new(params.execution_config(), preview_policy, &model),
+        ArmBody::new(&model)?,
+        KinematicArm::from_model(&model),
+        params.clearance_margins(),
+        1.0 / params.control_rate,
+    );
     let mut exec = ExecutionNode::new(
         executor,
         checker,
         JointMap::of(&model),
         params.status_period,
-    );
+    )
+    .with_preview(preview);
 
     let plan_sub = node.subscription::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
     let joint_sub =
@@ -102,7 +113,9 @@ fn main() -> Result<()> {
         while let Ok(Some((msg, _))) = joint_sub.take() {
             exec.on_joint_state(&msg, clock());
         }
-        while let Ok(Some(_)) = scene_sub.take() {}
+        while let Ok(Some((scene, _))) = scene_sub.take() {
+            exec.on_scene(&scene);
+        }
         while let Ok(Some((st, _))) = others_status.take() {
             let tick = exec.on_task_status(&st, clock());
             publish(&mut exec, tick);

@@ -3,7 +3,8 @@
 //! ended elsewhere ended here too, the status repeated while a task runs — with the
 //! messages to publish coming out of [`ExecutionNode`]. Time is passed in.
 
-use arm_cell::{AssetRoot, TaskState, Workspace};
+use arm_cell::{AssetRoot, Scene, TaskState, Workspace};
+use arm_model::collision::ClearanceMargins;
 use arm_model::{ArmKinematics, RobotModel, ARM_DOF};
 use arm_planner_msgs::arm_planner_msgs as apm;
 use arm_planner_msgs::convert::{self, header, task_status};
@@ -12,8 +13,8 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::execution::{
-    ExecutionConfig, ExecutorTick, JointFeedback, PlanChecker, StatusEvent, SubgoalExecutor,
-    TakenTasks, TaskOutcome,
+    ExecutionConfig, ExecutorTick, JointFeedback, MotionPreview, PlanChecker, StatusEvent,
+    SubgoalExecutor, TakenTasks, TaskOutcome,
 };
 
 /// Executes each plan from /subgoals on the arm, sub-goal by sub-goal: the PPO reach
@@ -56,6 +57,15 @@ pub struct RlPlannerParams {
     pub max_subgoals: u32,
     /// The box every move_cart target must lie in.
     pub workspace: Workspace,
+    /// Clearance every arm link must keep from the scene's objects over the motion a plan
+    /// implies, previewed when it arrives; a plan that would come closer is refused before
+    /// the arm moves (m; 0 previews for contacts only).
+    #[schemars(range(min = 0.0, max = 0.1), extend("readOnly" = false))]
+    pub clearance_margin: f64,
+    /// The same for what rides on the flange (the gripper, the fingers, the held block),
+    /// which works close to blocks, bin walls and the table (m).
+    #[schemars(range(min = 0.0, max = 0.05), extend("readOnly" = false))]
+    pub tool_clearance_margin: f64,
 }
 
 impl RlPlannerParams {
@@ -73,6 +83,15 @@ impl RlPlannerParams {
             default_tolerance: 0.01,
             max_subgoals: 64,
             workspace: Workspace::CELL,
+            clearance_margin: 0.01,
+            tool_clearance_margin: 0.003,
+        }
+    }
+
+    pub fn clearance_margins(&self) -> ClearanceMargins {
+        ClearanceMargins {
+            arm: self.clearance_margin,
+            tool: self.tool_clearance_margin,
         }
     }
 
@@ -219,6 +238,10 @@ pub struct ExecutionNode {
     status_period: f64,
     last_status: f64,
     bad_states: u64,
+    /// The plan's motion previewed against the scene before it starts (None: not checked).
+    preview: Option<MotionPreview>,
+    scene: Option<Scene>,
+    feedback: Option<JointFeedback>,
 }
 
 impl ExecutionNode {
@@ -236,7 +259,21 @@ impl ExecutionNode {
             status_period,
             last_status: f64::NEG_INFINITY,
             bad_states: 0,
+            preview: None,
+            scene: None,
+            feedback: None,
         }
+    }
+
+    /// Previews every accepted plan's motion against the latest /scene before it starts.
+    pub fn with_preview(mut self, preview: MotionPreview) -> Self {
+        self.preview = Some(preview);
+        self
+    }
+
+    /// The latest /scene.
+    pub fn on_scene(&mut self, msg: &apm::Scene) {
+        self.scene = Some(convert::scene(msg));
     }
 
     pub fn joints(&self) -> &JointMap {
@@ -246,12 +283,18 @@ impl ExecutionNode {
     /// Live-tunable parameters changed.
     pub fn reconfigure(&mut self, params: &RlPlannerParams) {
         self.executor.config = params.execution_config();
+        if let Some(preview) = &mut self.preview {
+            preview.margins = params.clearance_margins();
+        }
     }
 
     /// A /joint_states sample at `now`; malformed ones are counted and logged sparsely.
     pub fn on_joint_state(&mut self, msg: &sensor_msgs::JointState, now: f64) {
         match self.joints.feedback(msg, now) {
-            Ok(fb) => self.executor.on_feedback(fb),
+            Ok(fb) => {
+                self.feedback = Some(fb.clone());
+                self.executor.on_feedback(fb);
+            }
             Err(e) => {
                 self.bad_states += 1;
                 if self.bad_states.is_power_of_two() {
@@ -288,8 +331,26 @@ impl ExecutionNode {
             tracing::debug!("task {}: a repeated copy of its plan, ignored", msg.task_id);
             return Ok(None);
         }
+        let refused = |reason: String| RefusedPlan {
+            task_id: msg.task_id.clone(),
+            total_subgoals: msg.subgoals.len() as u32,
+            reason,
+        };
         match self.checker.check(msg) {
             Ok(plan) => {
+                if let (Some(preview), Some(scene), Some(start)) =
+                    (&mut self.preview, &self.scene, &self.feedback)
+                {
+                    match preview.run(&plan, scene, start) {
+                        Ok(seen) => tracing::debug!(
+                            "task {}: motion previewed ({:.1} s), closest {:?}",
+                            plan.task_id,
+                            seen.duration,
+                            seen.closest
+                        ),
+                        Err(contact) => return Err(refused(format!("plan refused: {contact}"))),
+                    }
+                }
                 tracing::info!(
                     "task {}: {} sub-goals from {}",
                     plan.task_id,
@@ -298,11 +359,7 @@ impl ExecutionNode {
                 );
                 Ok(Some(self.executor.submit(plan, now)))
             }
-            Err(e) => Err(RefusedPlan {
-                task_id: msg.task_id.clone(),
-                total_subgoals: msg.subgoals.len() as u32,
-                reason: format!("plan refused: {e}"),
-            }),
+            Err(e) => Err(refused(format!("plan refused: {e}"))),
         }
     }
 

@@ -89,7 +89,7 @@ fn scripted_pick_and_place_puts_the_red_block_in_the_red_bin() {
 
     let p = world.object_pose("red_block").unwrap().translation.vector;
     let half = bin.half_extents();
-    let wall = world.config().bin_wall_thickness;
+    let wall = arm_cell::BIN_WALL_THICKNESS;
     let inner_x = half.x - wall - block.size[0] / 2.0 * 0.9;
     let inner_y = half.y - wall - block.size[1] / 2.0 * 0.9;
     println!("block at {p:?}, bin centre {:?}", bin.position);

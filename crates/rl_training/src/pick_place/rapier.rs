@@ -3,7 +3,7 @@
 
 use arm_cell::ObjectKind;
 use arm_model::JointVector;
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
 use serde::Serialize;
 use sim_node::{ArmBackend, SimWorld};
 
@@ -213,7 +213,9 @@ pub fn run_pick_place_with(
             last = now;
         }
     }
-    let in_bin = block_in_bin(&block_position(world), &bin_spec, &block_spec, world);
+    let p = block_position(world);
+    // Inside the walls, below the rim, and down in the bin (a quarter block over its floor).
+    let in_bin = bin_spec.bin_holds([p.x, p.y, p.z], 0.25 * block_spec.size[2]);
     let success = released && in_bin && !collided;
     let dropped = released && !in_bin;
     if reason.is_empty() {
@@ -235,22 +237,4 @@ pub fn run_pick_place_with(
         dropped,
         reason,
     })
-}
-
-/// The block's centre lies inside the bin's walls, below its rim.
-fn block_in_bin(
-    p: &Point3<f64>,
-    bin: &arm_cell::SceneObject,
-    block: &arm_cell::SceneObject,
-    world: &SimWorld,
-) -> bool {
-    let pose = world.object_pose(&bin.id).expect("the bin exists");
-    let local = pose.inverse_transform_point(p);
-    let h: Vector3<f64> = bin.half_extents();
-    let wall = world.config().bin_wall_thickness;
-    let inner = |k: usize| h[k] - wall;
-    local.x.abs() < inner(0)
-        && local.y.abs() < inner(1)
-        && local.z < h.z
-        && local.z > -h.z + wall + 0.25 * block.size[2]
 }

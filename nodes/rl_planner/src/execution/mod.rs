@@ -7,6 +7,7 @@ pub mod executor;
 pub mod handover;
 pub mod plan;
 pub mod precision;
+pub mod preview;
 
 pub use executor::{
     ExecutionConfig, ExecutorTick, JointFeedback, StatusEvent, SubgoalExecutor, TaskOutcome,
@@ -14,3 +15,4 @@ pub use executor::{
 pub use handover::TakenTasks;
 pub use plan::{ExecutionPlan, PlanChecker, PlanError, PlannedStep};
 pub use precision::PrecisionServo;
+pub use preview::{MotionPreview, PredictedContact, PreviewOutcome};

@@ -275,35 +275,16 @@ fn insert_object(
             vec![collider([h.x, h.y, h.z], Vector::ZERO, ENVIRONMENT)],
         ),
         ObjectKind::Bin => {
-            // An open box: a floor and four walls inside the bounding box.
-            let t = (config.bin_wall_thickness as Real)
-                .min(h.x)
-                .min(h.y)
-                .min(h.z);
-            let ht = t / 2.0;
-            let walls = vec![
-                collider(
-                    [h.x, h.y, ht],
-                    Vector::new(0.0, 0.0, -h.z + ht),
-                    ENVIRONMENT,
-                ),
-                collider([ht, h.y, h.z], Vector::new(h.x - ht, 0.0, 0.0), ENVIRONMENT),
-                collider(
-                    [ht, h.y, h.z],
-                    Vector::new(-h.x + ht, 0.0, 0.0),
-                    ENVIRONMENT,
-                ),
-                collider(
-                    [h.x - t, ht, h.z],
-                    Vector::new(0.0, h.y - ht, 0.0),
-                    ENVIRONMENT,
-                ),
-                collider(
-                    [h.x - t, ht, h.z],
-                    Vector::new(0.0, -h.y + ht, 0.0),
-                    ENVIRONMENT,
-                ),
-            ];
+            let walls = spec
+                .solid_boxes()
+                .iter()
+                .map(|b| {
+                    let half = b.half_extents.map(|v| v as Real);
+                    let at =
+                        Vector::new(b.centre.x as Real, b.centre.y as Real, b.centre.z as Real);
+                    collider([half.x, half.y, half.z], at, ENVIRONMENT)
+                })
+                .collect();
             (RigidBodyBuilder::fixed().pose(pose), walls)
         }
     };

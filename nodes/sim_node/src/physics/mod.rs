@@ -65,8 +65,6 @@ pub struct PhysicsConfig {
     /// Density of blocks (kg/m³); 600 is wood, a 4 cm block is then 38 g.
     pub block_density: f64,
     pub friction: f64,
-    /// Wall and floor thickness of bins (m).
-    pub bin_wall_thickness: f64,
     /// Box around the TCP (half extents in the TCP frame, m) that a block's centre must be
     /// in for a close to grasp it.
     pub grasp_half_extents: [f64; 3],
@@ -88,7 +86,6 @@ impl Default for PhysicsConfig {
             motor_gain: 1e5,
             block_density: 600.0,
             friction: 0.7,
-            bin_wall_thickness: 0.01,
             grasp_half_extents: DEFAULT_GRASP_HALF_EXTENTS,
             finger_open: 0.04,
             contact_distance: 2e-3,
@@ -103,7 +100,6 @@ impl PhysicsConfig {
             ("dt", self.dt),
             ("motor_gain", self.motor_gain),
             ("block_density", self.block_density),
-            ("bin_wall_thickness", self.bin_wall_thickness),
         ];
         if let Some((name, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
             return Some(format!("{name} = {v} must be finite and positive"));

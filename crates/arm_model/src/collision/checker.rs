@@ -1,0 +1,770 @@
+//! The collision queries: the clearance of one configuration and the swept check of a
+//! joint-space segment, over the arm's parts, the held object and the cell's objects,
+//! skipping the contacts the caller allows (the base on the table, the fingers on the
+//! block they are about to grasp).
+//!
+//! A clearance query poses the parts, bounds each (part, object) pair from below by the
+//! gap between their bounding boxes and asks parry only for the pairs whose bound is below
+//! the best distance found so far, nearest first; in the cell most pairs never reach parry.
+
+use std::cell::RefCell;
+
+use nalgebra::{Isometry3, Vector3};
+use parry3d::bounding_volume::Aabb;
+use parry3d::math::Pose;
+use parry3d::shape::SharedShape;
+use thiserror::Error;
+
+use super::body::{to_pose, ArmBody};
+use super::objects::{AttachedObject, CollisionObject};
+use crate::kinematics::JointVector;
+use crate::robot_model::ARM_DOF;
+
+/// How close a link (or the held object) comes to an object, and which ones.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clearance {
+    /// Distance between the two shapes (m); 0 when they touch or overlap.
+    pub distance: f64,
+    /// The link, or the held object's name.
+    pub link: String,
+    pub object: String,
+    /// The clearance this pair had to keep (0 for a plain clearance query).
+    pub margin: f64,
+}
+
+/// A segment that stays clear, and its closest approach.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionClearance {
+    /// The smallest clearance met along the segment (None: nothing to check against).
+    pub closest: Option<Clearance>,
+    /// Clearance queries the check took.
+    pub queries: usize,
+}
+
+/// Where along a segment the body first comes within the required clearance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionContact {
+    /// Fraction of the segment (0 = start).
+    pub at: f64,
+    pub q: JointVector,
+    pub clearance: Clearance,
+}
+
+#[derive(Debug, Error, PartialEq)]
+#[error("no {what} named `{name}` in the collision model")]
+pub struct UnknownName {
+    pub what: &'static str,
+    pub name: String,
+}
+
+/// A contact the caller allows: `link` None means every link and the held object.
+#[derive(Clone, Debug, PartialEq)]
+struct Allowed {
+    link: Option<String>,
+    object: String,
+}
+
+struct Object {
+    name: String,
+    pose: Pose,
+    shape: SharedShape,
+    aabb: Aabb,
+}
+
+struct Held {
+    name: String,
+    tcp_to_object: Isometry3<f64>,
+    shape: SharedShape,
+    reach: [f64; ARM_DOF],
+}
+
+/// Scratch buffers, so a query does not allocate.
+#[derive(Default)]
+struct Scratch {
+    poses: Vec<Pose>,
+    aabbs: Vec<Aabb>,
+    pairs: Vec<(f32, u16, u16)>,
+}
+
+/// The arm's body against a set of objects. Not `Sync` (its scratch buffers); clone it
+/// per thread.
+pub struct CollisionChecker {
+    body: ArmBody,
+    objects: Vec<Object>,
+    held: Option<Held>,
+    allowed: Vec<Allowed>,
+    /// `[part][object]`, the held object as the last part: whether the pair is skipped.
+    skip: Vec<Vec<bool>>,
+    /// Per arm joint: the largest reach of any part (the held object included).
+    reach: [f64; ARM_DOF],
+    scratch: RefCell<Scratch>,
+}
+
+impl Clone for CollisionChecker {
+    fn clone(&self) -> Self {
+        let mut c = Self {
+            body: self.body.clone(),
+            objects: Vec::new(),
+            held: None,
+            allowed: self.allowed.clone(),
+            skip: Vec::new(),
+            reach: self.reach,
+            scratch: RefCell::default(),
+        };
+        c.objects = self
+            .objects
+            .iter()
+            .map(|o| Object {
+                name: o.name.clone(),
+                pose: o.pose,
+                shape: o.shape.clone(),
+                aabb: o.aabb,
+            })
+            .collect();
+        c.held = self.held.as_ref().map(|h| Held {
+            name: h.name.clone(),
+            tcp_to_object: h.tcp_to_object,
+            shape: h.shape.clone(),
+            reach: h.reach,
+        });
+        c.rebuild();
+        c
+    }
+}
+
+impl std::fmt::Debug for CollisionChecker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CollisionChecker")
+            .field("links", &self.body.link_names())
+            .field(
+                "objects",
+                &self.objects.iter().map(|o| &o.name).collect::<Vec<_>>(),
+            )
+            .field("held", &self.held.as_ref().map(|h| &h.name))
+            .field("allowed", &self.allowed)
+            .finish()
+    }
+}
+
+fn cuboid(half: &Vector3<f64>) -> SharedShape {
+    SharedShape::cuboid(half.x as f32, half.y as f32, half.z as f32)
+}
+
+/// Euclidean gap between two boxes: a lower bound on the distance of what they hold.
+fn aabb_gap(a: &Aabb, b: &Aabb) -> f32 {
+    let gap = (a.mins - b.maxs)
+        .max(b.mins - a.maxs)
+        .max(parry3d::math::Vec3::ZERO);
+    gap.length()
+}
+
+impl CollisionChecker {
+    pub fn new(body: ArmBody) -> Self {
+        let mut c = Self {
+            body,
+            objects: Vec::new(),
+            held: None,
+            allowed: Vec::new(),
+            skip: Vec::new(),
+            reach: [0.0; ARM_DOF],
+            scratch: RefCell::default(),
+        };
+        c.rebuild();
+        c
+    }
+
+    pub fn body(&self) -> &ArmBody {
+        &self.body
+    }
+
+    /// Replaces the objects; allowed contacts naming objects no longer there lapse.
+    pub fn set_objects(&mut self, objects: &[CollisionObject]) {
+        self.objects = objects
+            .iter()
+            .map(|o| {
+                let pose = to_pose(&o.pose);
+                let shape = cuboid(&o.half_extents);
+                let aabb = shape.compute_aabb(&pose);
+                Object {
+                    name: o.name.clone(),
+                    pose,
+                    shape,
+                    aabb,
+                }
+            })
+            .collect();
+        self.allowed
+            .retain(|a| objects.iter().any(|o| o.name == a.object));
+        self.rebuild();
+    }
+
+    pub fn object_names(&self) -> Vec<&str> {
+        let mut names: Vec<&str> = Vec::new();
+        for o in &self.objects {
+            if !names.contains(&o.name.as_str()) {
+                names.push(&o.name);
+            }
+        }
+        names
+    }
+
+    /// The object the gripper holds (None: nothing). An object of the same name among the
+    /// cell's objects is then not checked: it is the held one, where it was picked.
+    pub fn set_held(&mut self, held: Option<&AttachedObject>) {
+        self.held = held.map(|h| Held {
+            name: h.name.clone(),
+            tcp_to_object: h.tcp_to_object,
+            shape: cuboid(&h.half_extents),
+            reach: self.body.attached_reach(&h.tcp_to_object, &h.half_extents),
+        });
+        self.rebuild();
+    }
+
+    pub fn held(&self) -> Option<&str> {
+        self.held.as_ref().map(|h| h.name.as_str())
+    }
+
+    /// Lets `link` (a link or the held object's name; None: all of them) touch `object`.
+    pub fn allow_contact(&mut self, link: Option<&str>, object: &str) -> Result<(), UnknownName> {
+        if let Some(link) = link {
+            if !self.body.link_names().contains(&link) && self.held() != Some(link) {
+                return Err(UnknownName {
+                    what: "link",
+                    name: link.to_owned(),
+                });
+            }
+        }
+        if !self.objects.iter().any(|o| o.name == object) {
+            return Err(UnknownName {
+                what: "object",
+                name: object.to_owned(),
+            });
+        }
+        let allowed = Allowed {
+            link: link.map(str::to_owned),
+            object: object.to_owned(),
+        };
+        if !self.allowed.contains(&allowed) {
+            self.allowed.push(allowed);
+            self.rebuild();
+        }
+        Ok(())
+    }
+
+    /// Withdraws the one allowed contact of `link` (None: the every-link entry) on `object`.
+    pub fn forbid_contact(&mut self, link: Option<&str>, object: &str) {
+        self.allowed
+            .retain(|a| !(a.link.as_deref() == link && a.object == object));
+        self.rebuild();
+    }
+
+    /// The distance between `link` (a link or the held object) and `object`, every pair
+    /// of their shapes measured, whether or not the contact is allowed (None: no such pair).
+    pub fn distance_between(
+        &self,
+        q: &JointVector,
+        finger: f64,
+        link: &str,
+        object: &str,
+    ) -> Option<f64> {
+        let mut poses = Vec::new();
+        let tcp = self.body.pose_parts(q, finger, &mut poses);
+        let mut shapes: Vec<(&str, &SharedShape)> = self
+            .body
+            .parts()
+            .iter()
+            .map(|p| (p.link.as_str(), &p.shape))
+            .collect();
+        if let Some(held) = &self.held {
+            poses.push(to_pose(&(tcp * held.tcp_to_object)));
+            shapes.push((held.name.as_str(), &held.shape));
+        }
+        let mut best: Option<f64> = None;
+        for (k, (name, shape)) in shapes.iter().enumerate() {
+            if *name != link {
+                continue;
+            }
+            for o in self.objects.iter().filter(|o| o.name == object) {
+                let d = parry3d::query::distance(&poses[k], &***shape, &o.pose, &*o.shape)
+                    .map_or(0.0, |d| d.distance);
+                let d = f64::from(d);
+                best = Some(best.map_or(d, |b: f64| b.min(d)));
+            }
+        }
+        best
+    }
+
+    /// Withdraws every allowed contact on `object` (every one when None).
+    pub fn forbid_contacts(&mut self, object: Option<&str>) {
+        self.allowed
+            .retain(|a| object.is_some_and(|o| o != a.object));
+        self.rebuild();
+    }
+
+    fn rebuild(&mut self) {
+        let parts = self.body.parts();
+        let held_name = self.held.as_ref().map(|h| h.name.as_str());
+        let skipped = |link: Option<&str>, object: &str| {
+            held_name == Some(object)
+                || self
+                    .allowed
+                    .iter()
+                    .any(|a| a.object == object && (a.link.is_none() || a.link.as_deref() == link))
+        };
+        let mut skip: Vec<Vec<bool>> = parts
+            .iter()
+            .map(|p| {
+                self.objects
+                    .iter()
+                    .map(|o| skipped(Some(&p.link), &o.name))
+                    .collect()
+            })
+            .collect();
+        if self.held.is_some() {
+            skip.push(
+                self.objects
+                    .iter()
+                    .map(|o| skipped(held_name, &o.name))
+                    .collect(),
+            );
+        }
+        self.skip = skip;
+        let mut reach = [0.0; ARM_DOF];
+        for r in parts
+            .iter()
+            .map(|p| p.reach)
+            .chain(self.held.as_ref().map(|h| h.reach))
+        {
+            for j in 0..ARM_DOF {
+                reach[j] = f64::max(reach[j], r[j]);
+            }
+        }
+        self.reach = reach;
+    }
+
+    /// The smallest clearance over every checked pair at `q` with the leading finger joint
+    /// at `finger` (m); None when nothing is checked.
+    pub fn clearance(&self, q: &JointVector, finger: f64) -> Option<Clearance> {
+        self.closest(q, finger, None, f32::INFINITY)
+            .map(|c| self.name(&c))
+    }
+
+    /// The same as [`Self::clearance`], measuring every checked pair with parry, without
+    /// the bounding-box pruning: the reference the benchmark compares with.
+    pub fn clearance_every_pair(&self, q: &JointVector, finger: f64) -> Option<Clearance> {
+        let mut poses = Vec::new();
+        let tcp = self.body.pose_parts(q, finger, &mut poses);
+        let mut shapes: Vec<&SharedShape> = self.body.parts().iter().map(|p| &p.shape).collect();
+        if let Some(held) = &self.held {
+            poses.push(to_pose(&(tcp * held.tcp_to_object)));
+            shapes.push(&held.shape);
+        }
+        let mut best: Option<(f32, usize, usize)> = None;
+        for (k, shape) in shapes.iter().enumerate() {
+            for (o, object) in self.objects.iter().enumerate() {
+                if self.skip[k][o] {
+                    continue;
+                }
+                let d =
+                    parry3d::query::distance(&poses[k], &***shape, &object.pose, &*object.shape)
+                        .map_or(0.0, |d| d.distance);
+                if best.is_none_or(|b| d < b.0) {
+                    best = Some((d, k, o));
+                }
+            }
+        }
+        best.map(|(distance, part, object)| {
+            self.name(&Closest {
+                distance,
+                excess: distance,
+                margin: 0.0,
+                part,
+                object,
+            })
+        })
+    }
+
+    fn name(&self, c: &Closest) -> Clearance {
+        let link = match self.body.parts().get(c.part) {
+            Some(p) => p.link.clone(),
+            None => self.held.as_ref().expect("the held part").name.clone(),
+        };
+        Clearance {
+            distance: f64::from(c.distance),
+            link,
+            object: self.objects[c.object].name.clone(),
+            margin: c.margin,
+        }
+    }
+
+    /// The checked pair with the least excess clearance (distance minus the pair's
+    /// margin), looking no further than `horizon` (m of excess): a pair whose bounding
+    /// boxes say it cannot be nearer is not measured, and if none can, None.
+    fn closest(
+        &self,
+        q: &JointVector,
+        finger: f64,
+        margins: Option<&ClearanceMargins>,
+        horizon: f32,
+    ) -> Option<Closest> {
+        let mut scratch = self.scratch.borrow_mut();
+        let Scratch {
+            poses,
+            aabbs,
+            pairs,
+        } = &mut *scratch;
+        let tcp = self.body.pose_parts(q, finger, poses);
+        let parts = self.body.parts();
+        if let Some(held) = &self.held {
+            poses.push(to_pose(&(tcp * held.tcp_to_object)));
+        }
+        let held_shape = self.held.as_ref().map(|h| &h.shape);
+        let shape_of = |k: usize| -> &SharedShape {
+            parts
+                .get(k)
+                .map(|p| &p.shape)
+                .or(held_shape)
+                .expect("a part or the held object")
+        };
+        // The tool is what rides on the flange: the flange itself, the gripper, the fingers
+        // and what they hold.
+        let margin_of = |k: usize| -> f64 {
+            margins.map_or(0.0, |m| {
+                let tool = parts.get(k).is_none_or(|p| p.anchor == ARM_DOF);
+                if tool {
+                    m.tool
+                } else {
+                    m.arm
+                }
+            })
+        };
+        aabbs.clear();
+        aabbs.extend(
+            poses
+                .iter()
+                .enumerate()
+                .map(|(k, pose)| shape_of(k).compute_aabb(pose)),
+        );
+        pairs.clear();
+        for (k, aabb) in aabbs.iter().enumerate() {
+            let margin = margin_of(k) as f32;
+            for (o, object) in self.objects.iter().enumerate() {
+                if self.skip[k][o] {
+                    continue;
+                }
+                let bound = aabb_gap(aabb, &object.aabb) - margin;
+                if bound < horizon {
+                    pairs.push((bound, k as u16, o as u16));
+                }
+            }
+        }
+        pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best: Option<Closest> = None;
+        for &(bound, k, o) in pairs.iter() {
+            let limit = best.map_or(horizon, |b| b.excess);
+            if bound >= limit {
+                break;
+            }
+            let (k, o) = (usize::from(k), usize::from(o));
+            let object = &self.objects[o];
+            // Every shape here is convex and primitive: parry supports each pair.
+            let distance =
+                parry3d::query::distance(&poses[k], &**shape_of(k), &object.pose, &*object.shape)
+                    .map_or(0.0, |d| d.distance);
+            let margin = margin_of(k);
+            let excess = distance - margin as f32;
+            if excess < limit {
+                best = Some(Closest {
+                    distance,
+                    excess,
+                    margin,
+                    part: k,
+                    object: o,
+                });
+            }
+        }
+        best
+    }
+
+    /// Checks the straight joint-space segment `from` → `to` (the finger held at
+    /// `finger`): Ok when every configuration on it keeps every checked pair at least its
+    /// margin apart, with the closest approach (least excess over the margin); otherwise
+    /// the first configuration found within a margin.
+    ///
+    /// Conservative advancement: at an excess `e` no point of the body moves more than
+    /// `Σ_j |Δq_j| reach_j` per unit of the segment, so the next `e` of displacement is
+    /// certified without looking. A segment that grazes a margin within `GRAZE` is
+    /// reported as a contact rather than stepped through in ever smaller steps.
+    pub fn check_motion(
+        &self,
+        from: &JointVector,
+        to: &JointVector,
+        finger: f64,
+        margins: &ClearanceMargins,
+    ) -> Result<MotionClearance, MotionContact> {
+        const GRAZE: f32 = 1e-4;
+        // Past this many queries the segment is refused: it would be crawling along the
+        // margin, which a plan should not do anyway.
+        const MAX_QUERIES: usize = 20_000;
+        let dq: JointVector = std::array::from_fn(|j| to[j] - from[j]);
+        let sweep: f64 = (0..ARM_DOF).map(|j| dq[j].abs() * self.reach[j]).sum();
+        let at = |s: f64| -> JointVector { std::array::from_fn(|j| from[j] + s * dq[j]) };
+        // Pairs with more excess than this cannot lose it all on the segment; they are
+        // never measured.
+        let horizon = (sweep + 0.05) as f32;
+        let mut s = 0.0f64;
+        let mut closest: Option<Closest> = None;
+        let mut queries = 0;
+        loop {
+            let q = at(s);
+            queries += 1;
+            let Some(c) = self.closest(&q, finger, Some(margins), horizon) else {
+                // Nothing within the horizon anywhere on the segment.
+                return Ok(MotionClearance {
+                    closest: closest.map(|c| self.name(&c)),
+                    queries,
+                });
+            };
+            if closest.is_none_or(|b| c.excess < b.excess) {
+                closest = Some(c);
+            }
+            if c.excess < GRAZE || queries >= MAX_QUERIES {
+                return Err(MotionContact {
+                    at: s,
+                    q,
+                    clearance: self.name(&c),
+                });
+            }
+            if s >= 1.0 || sweep == 0.0 {
+                return Ok(MotionClearance {
+                    closest: closest.map(|c| self.name(&c)),
+                    queries,
+                });
+            }
+            s = (s + f64::from(c.excess) / sweep).min(1.0);
+        }
+    }
+}
+
+/// The clearance a motion must keep (m): `arm` for the links up to the wrist, `tool` for
+/// what rides on the flange (the flange, the gripper, the fingers, the held object), which
+/// has to work close to blocks, bin walls and the table.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClearanceMargins {
+    pub arm: f64,
+    pub tool: f64,
+}
+
+impl ClearanceMargins {
+    pub fn uniform(margin: f64) -> Self {
+        Self {
+            arm: margin,
+            tool: margin,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Closest {
+    distance: f32,
+    excess: f32,
+    margin: f64,
+    part: usize,
+    object: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::{project_urdf, TOOL_DOWN as HOME};
+    use crate::RobotModel;
+    use nalgebra::Translation3;
+
+    fn checker() -> CollisionChecker {
+        let model = RobotModel::from_urdf_file(project_urdf()).unwrap();
+        CollisionChecker::new(ArmBody::new(&model).unwrap())
+    }
+
+    fn slab(name: &str, centre: [f64; 3], half: [f64; 3]) -> CollisionObject {
+        CollisionObject {
+            name: name.into(),
+            pose: Isometry3::from_parts(
+                Translation3::new(centre[0], centre[1], centre[2]),
+                nalgebra::UnitQuaternion::identity(),
+            ),
+            half_extents: Vector3::from(half),
+        }
+    }
+
+    #[test]
+    fn the_clearance_names_the_closest_link_and_object() {
+        let mut c = checker();
+        let tcp = c.body().kinematics().tcp_position(&HOME);
+        // A plate 5 cm below the TCP: the finger tips (1 cm beyond the TCP) are closest.
+        c.set_objects(&[
+            slab(
+                "plate",
+                [tcp.x, tcp.y, tcp.z - 0.05 - 0.005],
+                [0.1, 0.1, 0.005],
+            ),
+            slab("far_wall", [tcp.x + 2.0, tcp.y, tcp.z], [0.01, 0.5, 0.5]),
+        ]);
+        let near = c.clearance(&HOME, 0.04).unwrap();
+        assert_eq!(near.object, "plate");
+        assert!(near.link.starts_with("gripper_finger"), "{near:?}");
+        assert!((near.distance - 0.04).abs() < 1e-3, "{near:?}");
+    }
+
+    #[test]
+    fn the_pruned_clearance_equals_the_distance_over_every_pair() {
+        let mut c = checker();
+        let objects = [
+            slab("a", [0.4, 0.1, 0.1], [0.02, 0.02, 0.1]),
+            slab("b", [0.3, -0.3, 0.05], [0.05, 0.05, 0.05]),
+            slab("c", [0.0, 0.0, -0.03], [0.6, 0.6, 0.025]),
+        ];
+        c.set_objects(&objects);
+        let mut poses = Vec::new();
+        for i in 0..50 {
+            let t = f64::from(i) / 50.0;
+            let q: JointVector =
+                std::array::from_fn(|j| HOME[j] + (t - 0.5) * (j as f64 * 0.3 - 0.7));
+            let pruned = c.clearance(&q, 0.02).unwrap().distance;
+            c.body().pose_parts(&q, 0.02, &mut poses);
+            let mut brute = f32::INFINITY;
+            for (k, part) in c.body().parts().iter().enumerate() {
+                for o in &c.objects {
+                    let d = parry3d::query::distance(&poses[k], &*part.shape, &o.pose, &*o.shape)
+                        .unwrap()
+                        .distance;
+                    brute = brute.min(d);
+                }
+            }
+            assert!(
+                (pruned - f64::from(brute)).abs() < 1e-6,
+                "{pruned} vs {brute}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_swept_motion_through_a_thin_wall_is_caught_though_both_ends_are_clear() {
+        // Joint 1 swings the arm a quarter turn; a 2 mm wall stands in the way. Both ends
+        // are clear of it; a check of the ends alone, or of coarse steps, would pass.
+        let mut c = checker();
+        let from = HOME;
+        let mut to = HOME;
+        to[0] += std::f64::consts::FRAC_PI_2;
+        let mid: JointVector = std::array::from_fn(|j| (from[j] + to[j]) / 2.0);
+        let tcp = c.body().kinematics().tcp_position(&mid);
+        let radial = Vector3::new(tcp.x, tcp.y, 0.0).normalize();
+        let tangent = Vector3::z().cross(&radial);
+        let wall_centre = Vector3::new(tcp.x, tcp.y, tcp.z);
+        c.set_objects(&[CollisionObject {
+            name: "thin_wall".into(),
+            // Thin along the direction the tool sweeps.
+            pose: Isometry3::from_parts(
+                Translation3::from(wall_centre),
+                nalgebra::UnitQuaternion::rotation_between(&Vector3::x(), &tangent).unwrap(),
+            ),
+            half_extents: Vector3::new(0.001, 0.05, 0.05),
+        }]);
+        assert!(c.clearance(&from, 0.04).unwrap().distance > 0.05);
+        assert!(c.clearance(&to, 0.04).unwrap().distance > 0.05);
+        let contact = c
+            .check_motion(&from, &to, 0.04, &ClearanceMargins::uniform(0.0))
+            .unwrap_err();
+        assert_eq!(contact.clearance.object, "thin_wall");
+        assert!((0.3..0.7).contains(&contact.at), "{contact:?}");
+        // Without the wall the same motion is clear.
+        c.set_objects(&[]);
+        assert!(c
+            .check_motion(&from, &to, 0.04, &ClearanceMargins::uniform(0.0))
+            .is_ok());
+    }
+
+    #[test]
+    fn a_motion_that_keeps_its_distance_passes_and_one_that_does_not_meets_the_margin() {
+        let mut c = checker();
+        let tcp = c.body().kinematics().tcp_position(&HOME);
+        c.set_objects(&[slab(
+            "plate",
+            [tcp.x, tcp.y, tcp.z - 0.1],
+            [0.3, 0.3, 0.005],
+        )]);
+        let mut down = HOME;
+        // Joint 2 lowers the tool towards the plate.
+        down[1] -= 0.2;
+        let lowest = c.clearance(&down, 0.04).unwrap().distance;
+        let start = c.clearance(&HOME, 0.04).unwrap().distance;
+        assert!(
+            lowest < start,
+            "joint 2 must lower the tool: {start} → {lowest}"
+        );
+        let ok = c
+            .check_motion(
+                &HOME,
+                &down,
+                0.04,
+                &ClearanceMargins::uniform(lowest - 0.005),
+            )
+            .unwrap();
+        assert!(ok.closest.unwrap().distance >= lowest - 0.005);
+        let refused = c
+            .check_motion(
+                &HOME,
+                &down,
+                0.04,
+                &ClearanceMargins::uniform(lowest + 0.005),
+            )
+            .unwrap_err();
+        assert_eq!(refused.clearance.object, "plate");
+        assert!(refused.clearance.distance < lowest + 0.005 + 1e-3);
+    }
+
+    #[test]
+    fn an_allowed_contact_is_skipped_and_the_held_object_moves_with_the_tool() {
+        let mut c = checker();
+        let tcp = c.body().kinematics().tcp_pose(&HOME);
+        let t = tcp.translation.vector;
+        // A 4 cm block centred on the TCP: the open fingers' pads (41 mm off the centre
+        // plane) clear it by 21 mm, fingers closed to 15 mm squeeze it.
+        c.set_objects(&[CollisionObject {
+            name: "block".into(),
+            pose: tcp,
+            half_extents: Vector3::new(0.02, 0.02, 0.02),
+        }]);
+        let open = c.clearance(&HOME, 0.04).unwrap();
+        assert!((open.distance - 0.021).abs() < 1e-4, "{open:?}");
+        assert_eq!(c.clearance(&HOME, 0.015).unwrap().distance, 0.0);
+        c.allow_contact(Some("gripper_finger_left"), "block")
+            .unwrap();
+        c.allow_contact(Some("gripper_finger_right"), "block")
+            .unwrap();
+        let rest = c.clearance(&HOME, 0.015).unwrap();
+        assert_eq!(rest.link, "gripper_base", "{rest:?}");
+        assert!((rest.distance - 0.045).abs() < 1e-4, "{rest:?}");
+        assert_eq!(
+            c.allow_contact(Some("link9"), "block"),
+            Err(UnknownName {
+                what: "link",
+                name: "link9".into()
+            })
+        );
+        // Held: the block is no longer an obstacle, and it is carried.
+        c.forbid_contacts(None);
+        // A small plate 5 cm below the TCP: the finger tips clear it by 4 cm, the held
+        // block (2 cm below the TCP) by 3 cm.
+        c.set_objects(&[slab("plate", [t.x, t.y, t.z - 0.06], [0.05, 0.05, 0.01])]);
+        let free = c.clearance(&HOME, 0.02).unwrap();
+        c.set_held(Some(&AttachedObject {
+            name: "block".into(),
+            tcp_to_object: Isometry3::translation(0.0, 0.0, 0.0),
+            half_extents: Vector3::new(0.02, 0.02, 0.02),
+        }));
+        let held = c.clearance(&HOME, 0.02).unwrap();
+        assert_eq!(held.link, "block");
+        assert!((free.distance - 0.04).abs() < 1e-3, "{free:?}");
+        assert!((held.distance - 0.03).abs() < 1e-3, "{held:?}");
+    }
+}

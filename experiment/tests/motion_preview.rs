@@ -1,0 +1,184 @@
+//! rl_planner's preview of a plan's motion against the scene, on the plans the offline
+//! planner makes: the soak's two deterministic failures (seed 1, tasks 19 and 98: on the
+//! way down to the block the forearm swept into a pillar and jammed there) are refused
+//! before any motion, naming the sub-goal, the link and the pillar; the README's demo
+//! task previews clear to its end.
+
+use arm_cell::{AssetRoot, Scene, HOME};
+use arm_model::collision::{ArmBody, ClearanceMargins};
+use arm_model::{KinematicArm, RobotModel};
+use arm_planner_experiment::runner::{plan_checker, planning_scene, prepare};
+use arm_planner_experiment::{ExperimentConfig, ScenarioConfig};
+use arm_planner_msgs::arm_planner_msgs as apm;
+use arm_planner_msgs::convert::{joint_state_msg, scene_msg, subgoal_array};
+use arm_planner_msgs::std_msgs;
+use rl_planner::execution::{
+    ExecutionPlan, JointFeedback, MotionPreview, SubgoalExecutor, TaskOutcome,
+};
+use rl_planner::node::JointMap;
+use rl_planner::{ActorCritic, ExecutionNode, RlPlannerParams};
+use task_planner::{OfflinePlanner, SafetyLimits};
+
+struct Setup {
+    model: RobotModel,
+    preview: MotionPreview,
+}
+
+fn setup() -> Setup {
+    let assets = AssetRoot::locate().unwrap();
+    let model = RobotModel::from_urdf_file(assets.urdf()).unwrap();
+    let policy = ActorCritic::load_with_card(&model, &assets.policy("reach")).unwrap();
+    let params = RlPlannerParams::defaults(&assets);
+    let preview = MotionPreview::new(
+        SubgoalExecutor::new(params.execution_config(), policy, &model),
+        ArmBody::new(&model).unwrap(),
+        KinematicArm::from_model(&model),
+        params.clearance_margins(),
+        1.0 / params.control_rate,
+    );
+    Setup { model, preview }
+}
+
+fn at_home() -> JointFeedback {
+    JointFeedback {
+        q: HOME,
+        qdot: [0.0; 6],
+        fingers: vec![0.04, 0.04],
+        time: 0.0,
+    }
+}
+
+/// The soak's task `index` (seed 1, the soak's default) as the offline planner plans it.
+fn soak_task(model: &RobotModel, index: usize) -> (Scene, ExecutionPlan) {
+    let (scene, plan, _) = soak_task_message(model, index);
+    (scene, plan)
+}
+
+/// The same, with the /subgoals message task_planner would send.
+fn soak_task_message(
+    model: &RobotModel,
+    index: usize,
+) -> (Scene, ExecutionPlan, apm::SubgoalArray) {
+    let config = ExperimentConfig {
+        scenes: index + 1,
+        seed: 1,
+        scenario: ScenarioConfig::default(),
+        time_limit: 60.0,
+        settle: 1.5,
+        methods: vec![],
+        urdf: AssetRoot::locate().unwrap().urdf(),
+        reach_policy: Default::default(),
+        pick_place_policy: Default::default(),
+    };
+    let (scenario, plan, _) =
+        prepare(index, &config, model, &plan_checker(model), &mut vec![]).unwrap();
+    let planned = OfflinePlanner::new(SafetyLimits::default())
+        .plan(&scenario.instruction, &planning_scene(&scenario))
+        .unwrap();
+    let msg = subgoal_array(
+        std_msgs::Header::default(),
+        &format!("soak-{index}"),
+        &scenario.instruction,
+        "offline",
+        &planned.subgoals,
+    );
+    (scenario.scene, plan, msg)
+}
+
+#[test]
+fn rl_planner_refuses_such_a_plan_on_arrival_and_the_arm_never_starts() {
+    let Setup { model, preview } = setup();
+    let assets = AssetRoot::locate().unwrap();
+    let params = RlPlannerParams::defaults(&assets);
+    let policy = ActorCritic::load_with_card(&model, &assets.policy("reach")).unwrap();
+    let executor = SubgoalExecutor::new(params.execution_config(), policy, &model);
+    let joints = JointMap::of(&model);
+    let mut node = ExecutionNode::new(
+        executor,
+        params.plan_checker(&model).unwrap(),
+        joints.clone(),
+        params.status_period,
+    )
+    .with_preview(preview);
+    let (scene, _, msg) = soak_task_message(&model, 19);
+    node.on_scene(&scene_msg(&scene, std_msgs::Header::default()));
+    let fingers = vec![0.04; joints.fingers.len()];
+    node.on_joint_state(
+        &joint_state_msg(
+            std_msgs::Header::default(),
+            (&joints.arm, &HOME, &[0.0; 6]),
+            (&joints.fingers, &fingers),
+        ),
+        0.0,
+    );
+    let refused = node
+        .on_plan(&msg, 0.01)
+        .expect_err("refused before any motion");
+    println!("{}", refused.reason);
+    assert!(
+        refused.reason.starts_with("plan refused: sub-goal 2"),
+        "{}",
+        refused.reason
+    );
+    assert!(refused.reason.contains("link4") && refused.reason.contains("pillar_1"));
+    assert!(!node.executor.is_busy());
+    let tick = node.tick(0.02);
+    assert!(tick.velocity.is_none(), "nothing moves: {tick:?}");
+}
+
+#[test]
+fn the_soak_plans_whose_forearm_meets_a_pillar_are_refused_naming_the_link_and_the_pillar() {
+    let Setup { model, mut preview } = setup();
+    for index in [19, 98] {
+        let (scene, plan) = soak_task(&model, index);
+        let contact = preview
+            .run(&plan, &scene, &at_home())
+            .expect_err("the forearm's sweep meets the pillar");
+        println!("task {index}: {contact}");
+        // Sub-goal 2, the descent to the block.
+        assert_eq!(contact.index, 1, "task {index}: {contact}");
+        assert_eq!(contact.clearance.link, "link4", "task {index}: {contact}");
+        assert_eq!(
+            contact.clearance.object, "pillar_1",
+            "task {index}: {contact}"
+        );
+        // Stopped where it first comes within the margin (to the check's 0.1 mm).
+        assert!(contact.clearance.distance < contact.clearance.margin + 1e-3);
+        let reason = contact.to_string();
+        for named in ["sub-goal 2", "link4", "pillar_1"] {
+            assert!(reason.contains(named), "{reason}");
+        }
+    }
+}
+
+#[test]
+fn the_demo_task_previews_clear_to_its_end() {
+    let Setup { model, mut preview } = setup();
+    let assets = AssetRoot::locate().unwrap();
+    let mut scene = Scene::from_yaml_file(assets.scene("default")).unwrap();
+    scene.canonicalize_colors();
+    let plan = OfflinePlanner::new(SafetyLimits::default())
+        .plan("put the red block in the blue bin", &scene)
+        .unwrap();
+    let msg = subgoal_array(
+        std_msgs::Header::default(),
+        "demo",
+        "put the red block in the blue bin",
+        "offline",
+        &plan.subgoals,
+    );
+    let plan = plan_checker(&model).check(&msg).unwrap();
+    let seen = preview.run(&plan, &scene, &at_home()).unwrap();
+    println!("{seen:?}");
+    assert_eq!(seen.outcome, Some(TaskOutcome::Succeeded));
+    let closest = seen
+        .closest
+        .expect("the gripper works near the table and the blocks");
+    assert!(closest.distance >= closest.margin, "{closest:?}");
+    // The same plan with an arm margin no motion can keep is refused.
+    preview.margins = ClearanceMargins {
+        arm: 0.1,
+        tool: 0.003,
+    };
+    assert!(preview.run(&plan, &scene, &at_home()).is_err());
+}

@@ -1,0 +1,182 @@
+//! The motion a plan implies, found before the arm moves: the plan runs on a second
+//! executor (the same policy, servo and configuration as the live one) against the
+//! kinematic arm the policy was trained on, from the arm's current state, and every
+//! control step's joint segment is swept through the collision model against the scene.
+//! The first step that would bring a link within its margin refuses the plan, naming the
+//! sub-goal, the link and the object — nothing has moved yet.
+//!
+//! The gripper and what it holds are modelled by [`PlanningScene`]. A preview that ends for another reason than a
+//! predicted contact (a timeout, an empty grasp) does not refuse the plan: physics, not
+//! this model, decides those, and the live executor reports them.
+
+use arm_cell::planning_scene::{PlanningScene, FINGER_OPEN, FINGER_SPEED};
+use arm_cell::Scene;
+use arm_model::collision::{ArmBody, Clearance, ClearanceMargins};
+use arm_model::{JointVector, KinematicArm, ARM_DOF};
+
+use super::executor::{JointFeedback, StatusEvent, SubgoalExecutor, TaskOutcome};
+use super::plan::ExecutionPlan;
+
+/// A step of the previewed motion that comes within a margin.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PredictedContact {
+    /// The sub-goal (0-based) whose motion it is.
+    pub index: usize,
+    pub subgoal: String,
+    pub clearance: Clearance,
+    /// When, from the start of the plan (s).
+    pub at: f64,
+}
+
+impl std::fmt::Display for PredictedContact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "sub-goal {} ({}): {} would come within {:.3} m of {} ({:.1} s into the plan; \
+             margin {:.3} m)",
+            self.index + 1,
+            self.subgoal,
+            self.clearance.link,
+            self.clearance.distance,
+            self.clearance.object,
+            self.at,
+            self.clearance.margin
+        )
+    }
+}
+
+/// How a previewed plan ended, when no contact was predicted.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PreviewOutcome {
+    /// The least clearance over the margin met (None: nothing came near).
+    pub closest: Option<Clearance>,
+    /// Simulated duration (s).
+    pub duration: f64,
+    /// The executor's verdict on the kinematic arm (None: the preview ran out of time).
+    pub outcome: Option<TaskOutcome>,
+}
+
+pub struct MotionPreview {
+    executor: SubgoalExecutor,
+    cell: PlanningScene,
+    arm: KinematicArm,
+    pub margins: ClearanceMargins,
+    /// Control period of the live executor (s).
+    pub period: f64,
+    /// Longest motion previewed (s).
+    pub max_duration: f64,
+    /// The preview's own clock, always increasing (the executor's acceleration limit
+    /// looks at the time of its last command).
+    clock: f64,
+}
+
+impl MotionPreview {
+    pub fn new(
+        executor: SubgoalExecutor,
+        body: ArmBody,
+        arm: KinematicArm,
+        margins: ClearanceMargins,
+        period: f64,
+    ) -> Self {
+        Self {
+            executor,
+            cell: PlanningScene::new(body, &Scene::default()),
+            arm,
+            margins,
+            period,
+            max_duration: 120.0,
+            clock: 0.0,
+        }
+    }
+
+    /// Runs `plan` from `start` (the arm's latest joint state) in `scene`.
+    pub fn run(
+        &mut self,
+        plan: &ExecutionPlan,
+        scene: &Scene,
+        start: &JointFeedback,
+    ) -> Result<PreviewOutcome, PredictedContact> {
+        self.cell.reset(scene);
+        let mut finger = start.fingers.first().copied().unwrap_or(FINGER_OPEN);
+        let mut closing = false;
+        if self.arm.set_state(&start.q, &start.qdot).is_err() {
+            // A state out of the model's limits: the live executor will report it.
+            return Ok(PreviewOutcome {
+                closest: None,
+                duration: 0.0,
+                outcome: None,
+            });
+        }
+        self.clock += 10.0;
+        let t0 = self.clock;
+        let _ = self.executor.cancel("preview", t0);
+        let _ = self.executor.submit(plan.clone(), t0);
+        let mut closest: Option<Clearance> = None;
+        let mut index = 0;
+        loop {
+            let now = self.clock;
+            let ended = |outcome, closest| {
+                Ok(PreviewOutcome {
+                    closest,
+                    duration: now - t0,
+                    outcome,
+                })
+            };
+            if now - t0 > self.max_duration {
+                return ended(None, closest);
+            }
+            self.executor.on_feedback(JointFeedback {
+                q: *self.arm.q(),
+                qdot: *self.arm.qdot(),
+                fingers: vec![finger; 2],
+                time: now,
+            });
+            let tick = self.executor.tick(now);
+            for event in &tick.events {
+                match event {
+                    StatusEvent::Executing { index: i, .. } => index = *i,
+                    StatusEvent::Finished { outcome, .. } => {
+                        return ended(Some(outcome.clone()), closest)
+                    }
+                }
+            }
+            if let Some(close) = tick.gripper {
+                closing = close;
+                if close {
+                    self.cell.close_gripper(self.arm.q(), finger, &self.margins);
+                } else {
+                    self.cell.open_gripper();
+                }
+            }
+            let dt = self.period;
+            let target = self.cell.finger_target(closing);
+            finger += (target - finger).clamp(-FINGER_SPEED * dt, FINGER_SPEED * dt);
+
+            let from = *self.arm.q();
+            self.arm.step(&tick.velocity.unwrap_or([0.0; ARM_DOF]), dt);
+            let to: JointVector = *self.arm.q();
+            match self.cell.check_step(&from, &to, finger, &self.margins) {
+                Ok(step) => {
+                    if let Some(c) = step.closest {
+                        let excess = |c: &Clearance| c.distance - c.margin;
+                        if closest.as_ref().is_none_or(|b| excess(&c) < excess(b)) {
+                            closest = Some(c);
+                        }
+                    }
+                }
+                Err(contact) => {
+                    return Err(PredictedContact {
+                        index,
+                        subgoal: plan
+                            .steps
+                            .get(index)
+                            .map_or_else(String::new, |s| s.describe()),
+                        clearance: contact.clearance,
+                        at: now - t0,
+                    });
+                }
+            }
+            self.clock += dt;
+        }
+    }
+}
