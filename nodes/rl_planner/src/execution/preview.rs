@@ -24,6 +24,8 @@ pub struct PredictedContact {
     pub index: usize,
     pub subgoal: String,
     pub clearance: Clearance,
+    /// The configuration where it does.
+    pub q: JointVector,
     /// When, from the start of the plan (s).
     pub at: f64,
 }
@@ -172,6 +174,7 @@ impl MotionPreview {
                             .get(index)
                             .map_or_else(String::new, |s| s.describe()),
                         clearance: contact.clearance,
+                        q: contact.q,
                         at: now - t0,
                     });
                 }
