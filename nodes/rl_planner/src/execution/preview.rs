@@ -97,7 +97,7 @@ impl MotionPreview {
         plan: &ExecutionPlan,
         scene: &Scene,
         start: &JointFeedback,
-    ) -> Result<PreviewOutcome, PredictedContact> {
+    ) -> Result<PreviewOutcome, Box<PredictedContact>> {
         self.cell.reset(scene);
         let mut finger = start.fingers.first().copied().unwrap_or(FINGER_OPEN);
         let mut closing = false;
@@ -167,7 +167,7 @@ impl MotionPreview {
                     }
                 }
                 Err(contact) => {
-                    return Err(PredictedContact {
+                    return Err(Box::new(PredictedContact {
                         index,
                         subgoal: plan
                             .steps
@@ -176,7 +176,7 @@ impl MotionPreview {
                         clearance: contact.clearance,
                         q: contact.q,
                         at: now - t0,
-                    });
+                    }));
                 }
             }
             self.clock += dt;
