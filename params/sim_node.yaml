@@ -9,4 +9,9 @@ sim_node:
     joint_state_rate: 100.0
     scene_rate: 1.0
     watchdog_timeout: 0.1
+    # Each command is scaled so the motion it implies keeps the arm this far from the
+    # table, bins and obstacles (the tool: guard_tool_margin).
+    collision_guard: true
+    guard_margin: 0.005
+    guard_tool_margin: 0.003
     frame_id: base_link

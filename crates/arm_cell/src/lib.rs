@@ -2,6 +2,8 @@
 //!
 //! - [`scene`]: the table, blocks, bins and obstacles ([`Scene`], one [`ObjectKind`]),
 //!   loaded from YAML and carried on /scene;
+//! - [`collision_guard`]: the drivers' last line of defence, a command scaled so the motion
+//!   it implies keeps every link its margin from the cell's solids;
 //! - [`collision_scene`]: the scene as solid boxes (a bin's floor and walls), for the
 //!   simulator's colliders and the arm's collision model alike;
 //! - [`planning_scene`]: the cell as a motion is checked against it step by step: the
@@ -14,6 +16,7 @@
 //! - [`assets`]: where the URDF, scenes, prompts and policies are at run time.
 
 pub mod assets;
+pub mod collision_guard;
 pub mod collision_scene;
 pub mod command;
 pub mod planning_scene;
@@ -23,6 +26,7 @@ pub mod task;
 pub mod workspace;
 
 pub use assets::{AssetError, AssetRoot, ASSETS_ENV};
+pub use collision_guard::{CollisionGuard, GuardConfig, GuardVerdict};
 pub use collision_scene::{
     collision_checker, collision_objects, update_collision_checker, SolidBox, BIN_WALL_THICKNESS,
 };

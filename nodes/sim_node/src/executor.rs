@@ -2,7 +2,11 @@
 //! as they arrive on the wire, refuses what is unsafe, stops the arm when commands stop,
 //! and steps the physics. The DDS shell (main.rs) only moves messages in and out.
 
-use arm_cell::{validate_command, CommandError, ErrorThrottle, JointVelocityCommand};
+use arm_cell::{
+    validate_command, CollisionGuard, CommandError, ErrorThrottle, GuardVerdict,
+    JointVelocityCommand,
+};
+use arm_model::collision::AttachedObject;
 use arm_model::{JointVector, ARM_DOF};
 
 use crate::arm_backend::{GraspOutcome, GripperState};
@@ -30,6 +34,11 @@ pub enum ExecutorEvent {
     Released {
         object_id: Option<String>,
     },
+    /// The collision guard slowed or stopped a command; `suppressed` similar ones since.
+    GuardScaled {
+        verdict: GuardVerdict,
+        suppressed: u64,
+    },
 }
 
 pub struct SimExecutor {
@@ -40,6 +49,9 @@ pub struct SimExecutor {
     watchdog: Watchdog,
     throttle: ErrorThrottle,
     events: Vec<ExecutorEvent>,
+    guard: Option<CollisionGuard>,
+    /// Physics steps whose command the guard scaled down (since start).
+    pub guard_interventions: u64,
 }
 
 impl SimExecutor {
@@ -53,7 +65,42 @@ impl SimExecutor {
             watchdog: Watchdog::new(watchdog_timeout),
             throttle: ErrorThrottle::new(1.0),
             events: Vec::new(),
+            guard: None,
+            guard_interventions: 0,
         }
+    }
+
+    /// Every command passes the collision guard before it reaches the arm.
+    pub fn with_guard(mut self, guard: CollisionGuard) -> Self {
+        self.guard = Some(guard);
+        self.update_held();
+        self
+    }
+
+    pub fn guard(&self) -> Option<&CollisionGuard> {
+        self.guard.as_ref()
+    }
+
+    /// The guard carries the block the gripper holds, where the gripper holds it.
+    fn update_held(&mut self) {
+        let Some(guard) = &mut self.guard else {
+            return;
+        };
+        let held = match self.world.gripper_state() {
+            GripperState::Closed { holding: Some(id) } => {
+                let spec = self.world.object_specs().find(|o| o.id == id).cloned();
+                match (spec, self.world.object_pose(&id)) {
+                    (Some(spec), Some(pose)) => Some(AttachedObject {
+                        name: id,
+                        tcp_to_object: self.world.tcp_pose().inverse() * pose,
+                        half_extents: spec.half_extents(),
+                    }),
+                    _ => None,
+                }
+            }
+            _ => None,
+        };
+        guard.set_held(held.as_ref());
     }
 
     pub fn world(&self) -> &SimWorld {
@@ -114,6 +161,7 @@ impl SimExecutor {
             }
         };
         self.events.push(event);
+        self.update_held();
     }
 
     /// One physics step with the current command, or at rest if the watchdog says so.
@@ -129,6 +177,34 @@ impl SimExecutor {
                 [0.0; ARM_DOF]
             }
             WatchdogState::Idle | WatchdogState::Tripped => [0.0; ARM_DOF],
+        };
+        let velocity = match &self.guard {
+            Some(guard) if velocity.iter().any(|v| *v != 0.0) => {
+                // The model moves both fingers together; rapier's are servos that give
+                // under the arm's accelerations, so both extremes are checked: the wider
+                // for what is outside the pads, the narrower for what is between them.
+                let fingers = self.world.finger_positions();
+                let wide = fingers.iter().copied().fold(0.0, f64::max);
+                let narrow = fingers.iter().copied().fold(wide, f64::min);
+                let (q, qdot) = (self.world.joint_positions(), self.world.joint_velocities());
+                let (safe, wide_verdict) = guard.filter(&q, &qdot, wide, &velocity);
+                let (safe, narrow_verdict) = guard.filter(&q, &qdot, narrow, &safe);
+                let verdict = GuardVerdict {
+                    scale: wide_verdict.scale * narrow_verdict.scale,
+                    limiting: narrow_verdict.limiting.or(wide_verdict.limiting),
+                };
+                if verdict.scale < 1.0 {
+                    self.guard_interventions += 1;
+                    if let Some(suppressed) = self.throttle.allow("guard", now) {
+                        self.events.push(ExecutorEvent::GuardScaled {
+                            verdict,
+                            suppressed,
+                        });
+                    }
+                }
+                safe
+            }
+            _ => velocity,
         };
         self.world.step(&velocity);
     }

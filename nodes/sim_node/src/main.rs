@@ -48,6 +48,9 @@ fn main() -> Result<()> {
         .map(|j| j.name.clone())
         .collect();
     let mut exec = SimExecutor::new(world, joint_names, params.watchdog_timeout);
+    if let Some(guard) = params.collision_guard(&model, &scene, dt)? {
+        exec = exec.with_guard(guard);
+    }
 
     let cmd_sub = node.subscription::<apm::JointVelocity>("joint_velocity_cmd", qos::command())?;
     let grip_sub = node.subscription::<apm::GripperCommand>("gripper_cmd", qos::command())?;
@@ -150,6 +153,18 @@ fn log_event(event: &ExecutorEvent) {
         } => tracing::info!("gripper released {id}"),
         ExecutorEvent::Released { object_id: None } => {
             tracing::info!("gripper opened (held nothing)")
+        }
+        ExecutorEvent::GuardScaled {
+            verdict,
+            suppressed,
+        } => {
+            let near = verdict.limiting.as_ref().map_or_else(String::new, |c| {
+                format!(": {} {:.3} m from {}", c.link, c.distance, c.object)
+            });
+            tracing::warn!(
+                "collision guard scaled /joint_velocity_cmd by {:.2}{near} ({suppressed} similar not shown)",
+                verdict.scale
+            )
         }
     }
 }

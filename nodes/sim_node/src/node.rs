@@ -46,6 +46,17 @@ pub struct SimNodeParams {
     /// Joint limits (rad, rad/s, N·m) per arm joint; the defaults are the URDF's, which
     /// public sources disagree with, so they stay parameters.
     pub joint_limits: JointLimitOverlay,
+    /// Every command passes the collision guard: scaled so that the motion it implies
+    /// (to rest at the acceleration limit) keeps the arm off the table, bins and obstacles.
+    pub collision_guard: bool,
+    /// The clearance the guard keeps for the arm's links (m); below rl_planner's
+    /// `clearance_margin`, so it does not stop what a previewed plan does.
+    #[schemars(range(min = 0.0, max = 0.05))]
+    pub guard_margin: f64,
+    /// The same for the tool: flange, gripper, fingers, held block (m); more than rapier's
+    /// 2 mm contact distance, at most rl_planner's `tool_clearance_margin`.
+    #[schemars(range(min = 0.0, max = 0.05))]
+    pub guard_tool_margin: f64,
 }
 
 impl SimNodeParams {
@@ -63,7 +74,33 @@ impl SimNodeParams {
             initial_positions: arm_cell::HOME,
             frame_id: BASE_LINK.to_string(),
             joint_limits: model.arm_limit_overlay(),
+            collision_guard: true,
+            guard_margin: 0.005,
+            guard_tool_margin: 0.003,
         }
+    }
+
+    /// The collision guard these parameters ask for, on `model` in `scene`, checking
+    /// every physics step of `dt` (None: off).
+    pub fn collision_guard(
+        &self,
+        model: &RobotModel,
+        scene: &arm_cell::Scene,
+        dt: f64,
+    ) -> Result<Option<arm_cell::CollisionGuard>, arm_model::collision::BodyError> {
+        if !self.collision_guard {
+            return Ok(None);
+        }
+        let config = arm_cell::GuardConfig {
+            margins: arm_model::collision::ClearanceMargins {
+                arm: self.guard_margin,
+                tool: self.guard_tool_margin,
+            },
+            acceleration: [arm_model::DEFAULT_ACCELERATION_LIMIT; arm_model::ARM_DOF],
+            period: dt,
+        };
+        let body = arm_model::collision::ArmBody::new(model)?;
+        Ok(Some(arm_cell::CollisionGuard::new(body, scene, config)))
     }
 }
 
