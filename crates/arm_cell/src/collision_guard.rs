@@ -18,6 +18,7 @@ use arm_model::collision::{
 use arm_model::{JointVector, ARM_DOF};
 
 use crate::collision_scene::update_collision_checker;
+use crate::planning_scene::HeldSupports;
 use crate::scene::{ObjectKind, Scene};
 
 /// What the guard needs besides the scene.
@@ -42,6 +43,7 @@ pub struct GuardVerdict {
 pub struct CollisionGuard {
     checker: CollisionChecker,
     pub config: GuardConfig,
+    supports: HeldSupports,
 }
 
 /// Scales tried, largest first; when none is safe the arm is stopped.
@@ -55,6 +57,7 @@ impl CollisionGuard {
         let mut guard = Self {
             checker: CollisionChecker::new(body),
             config,
+            supports: HeldSupports::default(),
         };
         guard.set_scene(scene);
         guard
@@ -73,9 +76,21 @@ impl CollisionGuard {
         update_collision_checker(&mut self.checker, &solids);
     }
 
-    /// The block the gripper holds, if any, in the TCP frame.
-    pub fn set_held(&mut self, held: Option<&AttachedObject>) {
+    /// The block the gripper holds from now on, if any (in the TCP frame), grasped at `q`
+    /// with the leading finger at `finger`: it may touch what it rests on until lifted clear.
+    pub fn set_held(&mut self, held: Option<&AttachedObject>, q: &JointVector, finger: f64) {
+        if let Some(old) = self.checker.held().map(str::to_owned) {
+            self.checker.forbid_contacts_of(&old);
+        }
         self.checker.set_held(held);
+        self.supports = HeldSupports::grasped(&mut self.checker, q, finger, &self.config.margins);
+    }
+
+    /// The arm is at `q`: supports the held block has been lifted clear of count again.
+    pub fn update(&mut self, q: &JointVector, finger: f64) {
+        let margins = self.config.margins;
+        self.supports
+            .release_lifted(&mut self.checker, q, finger, &margins);
     }
 
     pub fn checker(&self) -> &CollisionChecker {
@@ -257,5 +272,51 @@ mod tests {
         let (out, verdict) = g.filter(&q, &[0.0; ARM_DOF], 0.04, &away);
         assert_eq!(verdict.scale, 1.0);
         assert!(out[1] * away[1] > 0.0);
+    }
+
+    #[test]
+    fn a_held_block_resting_on_the_table_can_be_lifted_and_then_not_driven_back_into_it() {
+        use arm_model::IkOptions;
+        use nalgebra::{Isometry3, Point3, Vector3};
+        let scene = Scene::from_yaml_file(assets().join("scenes/empty_table.yaml")).unwrap();
+        let mut g = guard(&scene);
+        let k = g.checker().body().kinematics().clone();
+        let ik = |z: f64, seed: &JointVector| {
+            k.inverse_tcp_position(
+                &Point3::new(0.45, -0.15, z),
+                seed,
+                &IkOptions::pointing_down(),
+            )
+            .unwrap()
+            .q
+        };
+        // The block's centre at the TCP, its bottom on the table.
+        let grasp = ik(0.02, &HOME);
+        let lifted = ik(0.08, &grasp);
+        g.set_held(
+            Some(&AttachedObject {
+                name: "red_block".into(),
+                tcp_to_object: Isometry3::identity(),
+                half_extents: Vector3::new(0.02, 0.02, 0.02),
+            }),
+            &grasp,
+            0.019,
+        );
+        let up: JointVector = std::array::from_fn(|j| (lifted[j] - grasp[j]) * 2.0);
+        let (out, verdict) = g.filter(&grasp, &up, 0.019, &up);
+        assert_eq!(verdict.scale, 1.0, "{verdict:?}");
+        assert_eq!(out, up);
+        // Lifted clear, the table counts again: driving the block back down is stopped.
+        g.update(&lifted, 0.019);
+        let low = ik(0.026, &lifted);
+        g.update(&low, 0.019);
+        let down = up.map(|v| -v);
+        let (_, verdict) = g.filter(&low, &down, 0.019, &down);
+        assert!(verdict.scale < 1.0, "{verdict:?}");
+        let limiting = verdict.limiting.unwrap();
+        assert_eq!(
+            (limiting.link.as_str(), limiting.object.as_str()),
+            ("red_block", "table")
+        );
     }
 }

@@ -32,8 +32,7 @@ pub struct PlanningScene {
     kinematics: ArmKinematics,
     scene: Scene,
     held: Option<String>,
-    /// What the held block rested on when it was picked, still within reach of it.
-    supports: Vec<String>,
+    supports: HeldSupports,
 }
 
 impl PlanningScene {
@@ -44,7 +43,7 @@ impl PlanningScene {
             kinematics,
             scene: Scene::default(),
             held: None,
-            supports: Vec::new(),
+            supports: HeldSupports::default(),
         };
         s.reset(scene);
         s
@@ -54,7 +53,7 @@ impl PlanningScene {
     pub fn reset(&mut self, scene: &Scene) {
         self.scene = scene.clone();
         self.held = None;
-        self.supports.clear();
+        self.supports = HeldSupports::default();
         self.rebuild();
     }
 
@@ -108,25 +107,7 @@ impl PlanningScene {
             .allow_contact(None, &id)
             .expect("the block is in the checker's scene");
         self.checker.set_held(Some(&attached));
-        let names: Vec<String> = self
-            .checker
-            .object_names()
-            .iter()
-            .map(|n| (*n).to_owned())
-            .collect();
-        self.supports = names
-            .into_iter()
-            .filter(|o| {
-                self.checker
-                    .distance_between(q, finger, &id, o)
-                    .is_some_and(|d| d < margins.tool + SUPPORT_GAP)
-            })
-            .collect();
-        for o in &self.supports {
-            self.checker
-                .allow_contact(Some(&id), o)
-                .expect("the held block and its support are in the model");
-        }
+        self.supports = HeldSupports::grasped(&mut self.checker, q, finger, margins);
         self.held = Some(id.clone());
         Some(id)
     }
@@ -135,7 +116,7 @@ impl PlanningScene {
     pub fn open_gripper(&mut self) {
         if let Some(id) = self.held.take() {
             self.scene.objects.retain(|o| o.id != id);
-            self.supports.clear();
+            self.supports = HeldSupports::default();
             self.rebuild();
         }
     }
@@ -149,22 +130,80 @@ impl PlanningScene {
         finger: f64,
         margins: &ClearanceMargins,
     ) -> Result<MotionClearance, MotionContact> {
-        if let Some(id) = &self.held {
-            let lifted: Vec<String> = self
-                .supports
-                .iter()
-                .filter(|o| {
-                    self.checker
-                        .distance_between(from, finger, id, o)
-                        .is_some_and(|d| d > margins.tool + SUPPORT_GAP)
-                })
-                .cloned()
-                .collect();
-            for o in lifted {
-                self.checker.forbid_contact(Some(id), &o);
-                self.supports.retain(|s| *s != o);
-            }
-        }
+        self.supports
+            .release_lifted(&mut self.checker, from, finger, margins);
         self.checker.check_motion(from, to, finger, margins)
+    }
+}
+
+/// What a held block rested on when it was picked: it may touch those (MoveIt's
+/// attached-object touch links, for the support) until it has been lifted clear of them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HeldSupports {
+    held: Option<String>,
+    objects: Vec<String>,
+}
+
+impl HeldSupports {
+    /// The checker's held object has just been grasped at `q`: the objects within the
+    /// tool margin of it (and a little more) are its supports, and may touch it.
+    pub fn grasped(
+        checker: &mut CollisionChecker,
+        q: &JointVector,
+        finger: f64,
+        margins: &ClearanceMargins,
+    ) -> Self {
+        let Some(held) = checker.held().map(str::to_owned) else {
+            return Self::default();
+        };
+        let names: Vec<String> = checker
+            .object_names()
+            .iter()
+            .map(|n| (*n).to_owned())
+            .collect();
+        let objects: Vec<String> = names
+            .into_iter()
+            .filter(|o| {
+                checker
+                    .distance_between(q, finger, &held, o)
+                    .is_some_and(|d| d < margins.tool + SUPPORT_GAP)
+            })
+            .collect();
+        for o in &objects {
+            checker
+                .allow_contact(Some(&held), o)
+                .expect("the held block and its support are in the model");
+        }
+        Self {
+            held: Some(held),
+            objects,
+        }
+    }
+
+    /// At `q`, a support the held block has been lifted clear of is checked again.
+    pub fn release_lifted(
+        &mut self,
+        checker: &mut CollisionChecker,
+        q: &JointVector,
+        finger: f64,
+        margins: &ClearanceMargins,
+    ) {
+        let Some(held) = &self.held else {
+            return;
+        };
+        let lifted: Vec<String> = self
+            .objects
+            .iter()
+            .filter(|o| {
+                checker
+                    .distance_between(q, finger, held, o)
+                    .is_some_and(|d| d > margins.tool + SUPPORT_GAP)
+            })
+            .cloned()
+            .collect();
+        for o in lifted {
+            checker.forbid_contact(Some(held), &o);
+            self.objects.retain(|s| *s != o);
+        }
     }
 }

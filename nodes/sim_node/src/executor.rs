@@ -100,7 +100,12 @@ impl SimExecutor {
             }
             _ => None,
         };
-        guard.set_held(held.as_ref());
+        let finger = self
+            .world
+            .finger_positions()
+            .into_iter()
+            .fold(0.0, f64::max);
+        guard.set_held(held.as_ref(), &self.world.joint_positions(), finger);
     }
 
     pub fn world(&self) -> &SimWorld {
@@ -178,6 +183,14 @@ impl SimExecutor {
             }
             WatchdogState::Idle | WatchdogState::Tripped => [0.0; ARM_DOF],
         };
+        if let Some(guard) = &mut self.guard {
+            let finger = self
+                .world
+                .finger_positions()
+                .into_iter()
+                .fold(0.0, f64::max);
+            guard.update(&self.world.joint_positions(), finger);
+        }
         let velocity = match &self.guard {
             Some(guard) if velocity.iter().any(|v| *v != 0.0) => {
                 // The model moves both fingers together; rapier's are servos that give

@@ -258,6 +258,12 @@ impl CollisionChecker {
         self.rebuild();
     }
 
+    /// Withdraws every allowed contact of `link` (a link or a held object's name).
+    pub fn forbid_contacts_of(&mut self, link: &str) {
+        self.allowed.retain(|a| a.link.as_deref() != Some(link));
+        self.rebuild();
+    }
+
     /// The distance between `link` (a link or the held object) and `object`, every pair
     /// of their shapes measured, whether or not the contact is allowed (None: no such pair).
     pub fn distance_between(
