@@ -205,6 +205,24 @@ mod tests {
         )
     }
 
+    /// HOME with the tool lowered by joint 2 until the arm is `clearance` over the table
+    /// (within 0.5 mm), and the sign of joint 2's velocity that lowers it.
+    fn lowered_to(g: &CollisionGuard, clearance: f64) -> (JointVector, f64) {
+        let k = g.checker().body().kinematics();
+        let mut probe = HOME;
+        probe[1] -= 0.01;
+        let lower = if k.tcp_position(&probe).z < k.tcp_position(&HOME).z {
+            -1.0
+        } else {
+            1.0
+        };
+        let mut q = HOME;
+        while g.checker().clearance(&q, 0.04).unwrap().distance > clearance {
+            q[1] += 0.0005 * lower;
+        }
+        (q, lower)
+    }
+
     #[test]
     fn a_command_with_room_to_stop_passes_at_full_scale_ramped_to_the_acceleration_limit() {
         let scene = Scene::from_yaml_file(assets().join("scenes/default.yaml")).unwrap();
@@ -222,19 +240,7 @@ mod tests {
     fn an_arm_moving_into_the_table_is_stopped_and_one_moving_away_is_not() {
         let scene = Scene::from_yaml_file(assets().join("scenes/empty_table.yaml")).unwrap();
         let g = guard(&scene);
-        let k = g.checker().body().kinematics().clone();
-        // Lower the tool with joint 2 until the arm is 1 cm over the table.
-        let mut lowered = HOME;
-        lowered[1] -= 0.01;
-        let lower = if k.tcp_position(&lowered).z < k.tcp_position(&HOME).z {
-            -1.0
-        } else {
-            1.0
-        };
-        let mut q = HOME;
-        while g.checker().clearance(&q, 0.04).unwrap().distance > 0.01 {
-            q[1] += 0.002 * lower;
-        }
+        let (q, lower) = lowered_to(&g, 0.01);
         // At 1 rad/s towards the table it cannot stop in time at any speed: a stop.
         let mut towards = [0.0; ARM_DOF];
         towards[1] = lower;
@@ -251,19 +257,8 @@ mod tests {
     fn an_arm_already_inside_its_margin_may_leave_but_not_come_nearer() {
         let scene = Scene::from_yaml_file(assets().join("scenes/empty_table.yaml")).unwrap();
         let g = guard(&scene);
-        let k = g.checker().body().kinematics().clone();
-        let mut lowered = HOME;
-        lowered[1] -= 0.01;
-        let lower = if k.tcp_position(&lowered).z < k.tcp_position(&HOME).z {
-            -1.0
-        } else {
-            1.0
-        };
-        let mut q = HOME;
         // The fingers 2 mm over the table: inside the tool's 3 mm margin.
-        while g.checker().clearance(&q, 0.04).unwrap().distance > 0.002 {
-            q[1] += 0.0005 * lower;
-        }
+        let (q, lower) = lowered_to(&g, 0.002);
         let mut towards = [0.0; ARM_DOF];
         towards[1] = 0.2 * lower;
         let (out, verdict) = g.filter(&q, &[0.0; ARM_DOF], 0.04, &towards);
