@@ -183,23 +183,17 @@ impl SimExecutor {
             }
             WatchdogState::Idle | WatchdogState::Tripped => [0.0; ARM_DOF],
         };
+        let mut velocity = velocity;
         if let Some(guard) = &mut self.guard {
-            let finger = self
-                .world
-                .finger_positions()
-                .into_iter()
-                .fold(0.0, f64::max);
-            guard.update(&self.world.joint_positions(), finger);
-        }
-        let velocity = match &self.guard {
-            Some(guard) if velocity.iter().any(|v| *v != 0.0) => {
-                // The model moves both fingers together; rapier's are servos that give
-                // under the arm's accelerations, so both extremes are checked: the wider
-                // for what is outside the pads, the narrower for what is between them.
-                let fingers = self.world.finger_positions();
-                let wide = fingers.iter().copied().fold(0.0, f64::max);
-                let narrow = fingers.iter().copied().fold(wide, f64::min);
-                let (q, qdot) = (self.world.joint_positions(), self.world.joint_velocities());
+            // The model moves both fingers together; rapier's are servos that give under
+            // the arm's accelerations, so both extremes are checked: the wider for what is
+            // outside the pads, the narrower for what is between them.
+            let fingers = self.world.finger_positions();
+            let wide = fingers.iter().copied().fold(0.0, f64::max);
+            let narrow = fingers.iter().copied().fold(wide, f64::min);
+            let (q, qdot) = (self.world.joint_positions(), self.world.joint_velocities());
+            guard.update(&q, wide);
+            if velocity.iter().any(|v| *v != 0.0) {
                 let (safe, wide_verdict) = guard.filter(&q, &qdot, wide, &velocity);
                 let (safe, narrow_verdict) = guard.filter(&q, &qdot, narrow, &safe);
                 let verdict = GuardVerdict {
@@ -215,10 +209,9 @@ impl SimExecutor {
                         });
                     }
                 }
-                safe
+                velocity = safe;
             }
-            _ => velocity,
-        };
+        }
         self.world.step(&velocity);
     }
 

@@ -64,6 +64,7 @@ struct Allowed {
     object: String,
 }
 
+#[derive(Clone)]
 struct Object {
     name: String,
     pose: Pose,
@@ -71,6 +72,7 @@ struct Object {
     aabb: Aabb,
 }
 
+#[derive(Clone)]
 struct Held {
     name: String,
     tcp_to_object: Isometry3<f64>,
@@ -79,7 +81,7 @@ struct Held {
 }
 
 /// Scratch buffers, so a query does not allocate.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Scratch {
     poses: Vec<Pose>,
     aabbs: Vec<Aabb>,
@@ -88,6 +90,7 @@ struct Scratch {
 
 /// The arm's body against a set of objects. Not `Sync` (its scratch buffers); clone it
 /// per thread.
+#[derive(Clone)]
 pub struct CollisionChecker {
     body: ArmBody,
     objects: Vec<Object>,
@@ -98,38 +101,6 @@ pub struct CollisionChecker {
     /// Per arm joint: the largest reach of any part (the held object included).
     reach: [f64; ARM_DOF],
     scratch: RefCell<Scratch>,
-}
-
-impl Clone for CollisionChecker {
-    fn clone(&self) -> Self {
-        let mut c = Self {
-            body: self.body.clone(),
-            objects: Vec::new(),
-            held: None,
-            allowed: self.allowed.clone(),
-            skip: Vec::new(),
-            reach: self.reach,
-            scratch: RefCell::default(),
-        };
-        c.objects = self
-            .objects
-            .iter()
-            .map(|o| Object {
-                name: o.name.clone(),
-                pose: o.pose,
-                shape: o.shape.clone(),
-                aabb: o.aabb,
-            })
-            .collect();
-        c.held = self.held.as_ref().map(|h| Held {
-            name: h.name.clone(),
-            tcp_to_object: h.tcp_to_object,
-            shape: h.shape.clone(),
-            reach: h.reach,
-        });
-        c.rebuild();
-        c
-    }
 }
 
 impl std::fmt::Debug for CollisionChecker {
@@ -273,31 +244,39 @@ impl CollisionChecker {
         link: &str,
         object: &str,
     ) -> Option<f64> {
-        let mut poses = Vec::new();
-        let tcp = self.body.pose_parts(q, finger, &mut poses);
-        let mut shapes: Vec<(&str, &SharedShape)> = self
-            .body
-            .parts()
-            .iter()
-            .map(|p| (p.link.as_str(), &p.shape))
-            .collect();
-        if let Some(held) = &self.held {
-            poses.push(to_pose(&(tcp * held.tcp_to_object)));
-            shapes.push((held.name.as_str(), &held.shape));
-        }
         let mut best: Option<f64> = None;
-        for (k, (name, shape)) in shapes.iter().enumerate() {
-            if *name != link {
-                continue;
-            }
+        for (pose, _, shape) in self
+            .posed_shapes(q, finger)
+            .iter()
+            .filter(|(_, name, _)| *name == link)
+        {
             for o in self.objects.iter().filter(|o| o.name == object) {
-                let d = parry3d::query::distance(&poses[k], &***shape, &o.pose, &*o.shape)
-                    .map_or(0.0, |d| d.distance);
-                let d = f64::from(d);
-                best = Some(best.map_or(d, |b: f64| b.min(d)));
+                let d = parry3d::query::distance(pose, &***shape, &o.pose, &*o.shape)
+                    .map_or(0.0, |d| f64::from(d.distance));
+                best = Some(best.map_or(d, |b| b.min(d)));
             }
         }
         best
+    }
+
+    /// Every part and the held object at `q`: pose, link (or held object) name, shape; in
+    /// the order of the skip matrix. For the queries that measure pairs one by one.
+    fn posed_shapes(&self, q: &JointVector, finger: f64) -> Vec<(Pose, &str, &SharedShape)> {
+        let mut poses = Vec::new();
+        let tcp = self.body.pose_parts(q, finger, &mut poses);
+        let mut posed: Vec<(Pose, &str, &SharedShape)> = poses
+            .into_iter()
+            .zip(self.body.parts())
+            .map(|(pose, p)| (pose, p.link.as_str(), &p.shape))
+            .collect();
+        if let Some(held) = &self.held {
+            posed.push((
+                to_pose(&(tcp * held.tcp_to_object)),
+                held.name.as_str(),
+                &held.shape,
+            ));
+        }
+        posed
     }
 
     /// Withdraws every allowed contact on `object` (every one when None).
@@ -358,22 +337,15 @@ impl CollisionChecker {
     /// The same as [`Self::clearance`], measuring every checked pair with parry, without
     /// the bounding-box pruning: the reference the benchmark compares with.
     pub fn clearance_every_pair(&self, q: &JointVector, finger: f64) -> Option<Clearance> {
-        let mut poses = Vec::new();
-        let tcp = self.body.pose_parts(q, finger, &mut poses);
-        let mut shapes: Vec<&SharedShape> = self.body.parts().iter().map(|p| &p.shape).collect();
-        if let Some(held) = &self.held {
-            poses.push(to_pose(&(tcp * held.tcp_to_object)));
-            shapes.push(&held.shape);
-        }
+        let posed = self.posed_shapes(q, finger);
         let mut best: Option<(f32, usize, usize)> = None;
-        for (k, shape) in shapes.iter().enumerate() {
+        for (k, (pose, _, shape)) in posed.iter().enumerate() {
             for (o, object) in self.objects.iter().enumerate() {
                 if self.skip[k][o] {
                     continue;
                 }
-                let d =
-                    parry3d::query::distance(&poses[k], &***shape, &object.pose, &*object.shape)
-                        .map_or(0.0, |d| d.distance);
+                let d = parry3d::query::distance(pose, &***shape, &object.pose, &*object.shape)
+                    .map_or(0.0, |d| d.distance);
                 if best.is_none_or(|b| d < b.0) {
                     best = Some((d, k, o));
                 }
