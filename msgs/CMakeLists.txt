@@ -5,6 +5,7 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Subgoal.msg"
@@ -14,7 +15,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SceneObject.msg"
   "msg/Scene.msg"
   "msg/TaskStatus.msg"
-  DEPENDENCIES std_msgs geometry_msgs
+  "action/ExecuteInstruction.action"
+  DEPENDENCIES std_msgs geometry_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

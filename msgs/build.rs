@@ -1,25 +1,39 @@
-//! Generates Rust types from msg/*.msg (this package) and from the standard message
-//! packages installed by scripts/setup.sh, so every definition has exactly one source.
+//! Generates Rust types from msg/*.msg and action/*.action (this package) and from the
+//! standard packages installed by scripts/setup.sh, so every definition has exactly one
+//! source.
+//!
+//! The generator reads actions the ROS 1 way (wrapped in actionlib_msgs, which ROS 2 does
+//! not have), so each action's goal, result and feedback are handed to it as the three
+//! messages `<Action>Goal`, `<Action>Result` and `<Action>Feedback` of a copy of this
+//! package in OUT_DIR; ros2-client adds the ROS 2 action's own wrappers around them.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Standard packages the graph uses; their dependencies are resolved from the same share/.
 const STANDARD_PACKAGES: &[&str] = &[
     "builtin_interfaces",
     "std_msgs",
+    "std_srvs",
     "geometry_msgs",
     "sensor_msgs",
     "rosgraph_msgs",
+    "visualization_msgs",
 ];
 
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
+    let out = PathBuf::from(std::env::var("OUT_DIR").unwrap());
     let share = match std::env::var_os("ARM_PLANNER_ROS_SHARE") {
         Some(dir) => PathBuf::from(dir),
         None => manifest.join("../.venv/share"),
     };
     println!("cargo:rerun-if-env-changed=ARM_PLANNER_ROS_SHARE");
-    let mut search = vec![manifest.clone()];
+    println!("cargo:rerun-if-changed=msg");
+    println!("cargo:rerun-if-changed=action");
+    println!("cargo:rerun-if-changed=package.xml");
+    let own = out.join("interfaces").join("arm_planner_msgs");
+    own_package(&manifest, &own);
+    let mut search = vec![own];
     for pkg in STANDARD_PACKAGES {
         let dir = share.join(pkg);
         if !dir.join("package.xml").exists() {
@@ -35,9 +49,54 @@ fn main() {
         roslibrust_codegen::find_and_generate_ros_messages_without_ros_package_path(search)
             .unwrap_or_else(|e| panic!("arm_planner_msgs: message generation failed: {e:#}"));
     for path in inputs {
-        println!("cargo:rerun-if-changed={}", path.display());
+        if !path.starts_with(&out) {
+            println!("cargo:rerun-if-changed={}", path.display());
+        }
     }
-    println!("cargo:rerun-if-changed=msg");
-    let out = PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("messages.rs");
-    std::fs::write(&out, source.to_string()).unwrap();
+    std::fs::write(out.join("messages.rs"), source.to_string()).unwrap();
+}
+
+/// This package as the generator reads it: package.xml, the messages, and each action's
+/// three parts as messages.
+fn own_package(manifest: &Path, dir: &Path) {
+    let msg_dir = dir.join("msg");
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(&msg_dir).unwrap();
+    std::fs::copy(manifest.join("package.xml"), dir.join("package.xml")).unwrap();
+    for entry in sorted_files(&manifest.join("msg"), "msg") {
+        std::fs::copy(&entry, msg_dir.join(entry.file_name().unwrap())).unwrap();
+    }
+    for action in sorted_files(&manifest.join("action"), "action") {
+        let name = action.file_stem().unwrap().to_string_lossy().to_string();
+        let text = std::fs::read_to_string(&action).unwrap();
+        let parts = split_action(&text)
+            .unwrap_or_else(|| panic!("{}: an action has three parts", action.display()));
+        for (suffix, part) in ["Goal", "Result", "Feedback"].into_iter().zip(parts) {
+            std::fs::write(msg_dir.join(format!("{name}{suffix}.msg")), part).unwrap();
+        }
+    }
+}
+
+fn sorted_files(dir: &Path, ext: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    files.retain(|p| p.extension().is_some_and(|e| e == ext));
+    files.sort();
+    files
+}
+
+/// The goal, result and feedback of an .action file (separated by lines of `---`).
+fn split_action(text: &str) -> Option<[String; 3]> {
+    let mut parts = vec![String::new()];
+    for line in text.lines() {
+        if line.trim() == "---" {
+            parts.push(String::new());
+        } else {
+            let part = parts.last_mut().expect("one part at least");
+            part.push_str(line);
+            part.push('\n');
+        }
+    }
+    parts.try_into().ok()
 }

@@ -3,7 +3,7 @@
 <package format="3">
   <name>arm_planner_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of the arm_planner node graph: sub-goals, joint velocity and gripper commands, the scene and task status.</description>
+  <description>Messages of the arm_planner node graph: sub-goals, joint velocity and gripper commands, the scene and task status, and the ExecuteInstruction action.</description>
   <maintainer email="arm-planner@users.noreply.github.com">arm_planner developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,7 @@
 
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>

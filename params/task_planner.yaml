@@ -17,6 +17,11 @@ task_planner:
     queue_size: 8
     max_instruction_length: 500
     scene_timeout: 5.0
+    # Approval gate: every validated plan is shown on /plan_review and nothing moves until
+    # `ros2 service call /approve_plan std_srvs/srv/Trigger` (or /reject_plan). Off on the
+    # simulator; params/launch/real_arm.yaml turns it on. An action goal can ask for it too.
+    require_approval: false
+    approval_timeout: 60.0  # s a plan under review waits before the task fails
     llm:
       base_url: https://api.deepseek.com   # Ollama: http://localhost:11434/v1
       model: deepseek-chat

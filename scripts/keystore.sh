@@ -10,8 +10,11 @@
 #                                                          subscribe the commands
 #   /arm_planner/rl_planner       subscribe subgoals, joint_states, scene, task_status; publish
 #                                 the commands
-#   /arm_planner/task_planner     subscribe instruction, scene, task_status; publish subgoals
-#   /arm_planner/operator         instruct, monitors: publish instruction; read everything else
+#   /arm_planner/task_planner     subscribe instruction, scene, task_status; publish subgoals;
+#                                 serve the /execute_instruction action, /stop, /approve_plan,
+#                                 /reject_plan; subscribe /stop; publish plan_review
+#   /arm_planner/operator         instruct, monitors: publish instruction and /stop, call the
+#                                 action and the services; read everything else
 #   /arm_planner/observer         read-only: joint_states, scene, task_status, robot_description
 # ENCLAVE_SPEC = /enclave/name[:pub=TOPIC,TOPIC...][:sub=TOPIC,TOPIC...] adds others; TOPIC is a
 # DDS topic name (ROS topic /foo -> rt/foo); glob patterns allowed.
@@ -51,12 +54,22 @@ while [ $# -gt 0 ]; do
 done
 if [ ${#SPECS[@]} -eq 0 ]; then
   arm=rt/joint_states,rt/scene,rt/robot_description,rt/clock,rt/task_status
+  # task_planner's operator interface: the /execute_instruction action (its services and
+  # topics), the /stop, /approve_plan and /reject_plan services, /stop and /plan_review.
+  action=execute_instruction/_action/*
+  triggers=(stop approve_plan reject_plan)
+  reqs=$(printf 'rq/%sRequest,' "${triggers[@]}")rq/$action
+  reps=$(printf 'rr/%sReply,' "${triggers[@]}")rr/$action
+  operated_pub=rt/plan_review,rt/$action,$reps
+  operated_sub=rt/stop,$reqs
+  operator_pub=rt/stop,$reqs
+  operator_sub=rt/plan_review,rt/$action,$reps
   SPECS=(
     "/arm_planner/sim_node:pub=$arm:sub=rt/joint_velocity_cmd,rt/gripper_cmd"
     "/arm_planner/agilebot_bridge:pub=$arm:sub=rt/joint_velocity_cmd,rt/gripper_cmd,rt/task_status"
     "/arm_planner/rl_planner:pub=rt/joint_velocity_cmd,rt/gripper_cmd,rt/task_status:sub=rt/subgoals,rt/joint_states,rt/scene,rt/clock,rt/task_status"
-    "/arm_planner/task_planner:pub=rt/subgoals,rt/task_status:sub=rt/instruction,rt/scene,rt/task_status,rt/clock"
-    "/arm_planner/operator:pub=rt/instruction:sub=rt/task_status,rt/scene,rt/joint_states,rt/robot_description,rt/subgoals,rt/joint_velocity_cmd,rt/gripper_cmd,rt/clock"
+    "/arm_planner/task_planner:pub=rt/subgoals,rt/task_status,$operated_pub:sub=rt/instruction,rt/scene,rt/task_status,rt/clock,$operated_sub"
+    "/arm_planner/operator:pub=rt/instruction,$operator_pub:sub=rt/task_status,rt/scene,rt/joint_states,rt/robot_description,rt/subgoals,rt/joint_velocity_cmd,rt/gripper_cmd,rt/clock,$operator_sub"
     "/arm_planner/observer:sub=rt/joint_states,rt/scene,rt/task_status,rt/robot_description,rt/clock"
   )
 fi

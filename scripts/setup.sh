@@ -117,7 +117,7 @@ if [ "${ARM_PLANNER_SKIP_FUZZ:-0}" != 1 ] \
 fi
 
 # --- arm_planner_msgs for rclpy ---------------------------------------------------------
-msgs_hash=$(hash_of "$repo"/msgs/package.xml "$repo"/msgs/CMakeLists.txt "$repo"/msgs/msg/*.msg | cut -c1-16)
+msgs_hash=$(hash_of "$repo"/msgs/package.xml "$repo"/msgs/CMakeLists.txt "$repo"/msgs/msg/*.msg "$repo"/msgs/action/*.action | cut -c1-16)
 msgs_hash="$msgs_hash-$ros_hash"
 if ! stamp_ok msgs "$msgs_hash" || [ ! -f "$ros_ws/install/setup.bash" ]; then
   log "building arm_planner_msgs for rclpy with colcon"

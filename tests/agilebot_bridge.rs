@@ -557,7 +557,7 @@ fn the_standin_emulates_the_documented_controller() {
 }
 
 #[test]
-fn the_real_arm_launch_files_swap_only_the_executor() {
+fn the_real_arm_launch_files_swap_only_the_executor_and_turn_approval_on() {
     let load = |f: &str| -> Value {
         let text = std::fs::read_to_string(repo().join("params/launch").join(f)).unwrap();
         serde_json::to_value(serde_yaml::from_str::<serde_yaml::Value>(&text).unwrap()).unwrap()
@@ -593,11 +593,13 @@ fn the_real_arm_launch_files_swap_only_the_executor() {
             "{f}"
         );
         assert_eq!(names(&sim), ["sim_node", "rl_planner", "task_planner"]);
-        assert_eq!(
-            entry(&g, "task_planner"),
-            entry(&sim, "task_planner"),
-            "{f}"
-        );
+        // The same task_planner, except that on the real arm a person approves each plan.
+        let mut planner = entry(&sim, "task_planner");
+        if f == "real_arm.yaml" {
+            let args = planner["args"].as_array_mut().unwrap();
+            args.extend([json!("-p"), json!("require_approval:=true")]);
+        }
+        assert_eq!(entry(&g, "task_planner"), planner, "{f}");
         let side = entry(&g, "agilebot_sidecar");
         let script = side["args"][1].as_str().unwrap();
         assert!(repo().join(script).exists(), "{f}: {script}");

@@ -16,3 +16,5 @@ string message
 float64 path_length
 # Seconds since execution started.
 float64 elapsed
+# The tool centre point in base_link (the executor's; zero before execution starts).
+geometry_msgs/Point tool_position

@@ -250,6 +250,7 @@ pub fn task_status(
         message,
         path_length: 0.0,
         elapsed: 0.0,
+        tool_position: geometry_msgs::Point::default(),
     }
 }
 

@@ -17,4 +17,5 @@ nodes:
     args: [--ros-args, --params-file, params/rl_planner.yaml, -p, move_timeout:=120.0]
   - name: task_planner
     executable: task_planner
-    args: [--ros-args, --params-file, params/task_planner.yaml]
+    # On the real arm a person approves every plan before it moves (/approve_plan).
+    args: [--ros-args, --params-file, params/task_planner.yaml, -p, require_approval:=true]

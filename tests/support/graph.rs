@@ -67,17 +67,29 @@ pub struct Monitor {
 
 impl Monitor {
     pub fn start(domain: u16) -> Monitor {
-        let mut cmd = rclpy("tests/rclpy/graph_monitor.py", &[], domain);
+        Self::start_script("tests/rclpy/graph_monitor.py", domain)
+    }
+
+    /// Another rclpy script that speaks the same JSON lines (`ready`, `sent`, events
+    /// stamped `t`), e.g. tests/rclpy/operator_client.py.
+    pub fn start_script(script: &str, domain: u16) -> Monitor {
+        let mut cmd = rclpy(script, &[], domain);
         cmd.stdin(Stdio::piped());
-        let mut proc = Proc::spawn_keeping_stdin("graph_monitor", cmd);
+        let name = std::path::Path::new(script)
+            .file_stem()
+            .map_or("rclpy", |s| s.to_str().unwrap_or("rclpy"));
+        let mut proc = Proc::spawn_keeping_stdin(name, cmd);
         let stdin = proc.child.stdin.take().expect("piped stdin");
         let mut m = Monitor {
             proc,
             stdin,
             events: Vec::new(),
         };
-        m.wait(Duration::from_secs(60), |e| e["k"] == "ready")
-            .expect("graph_monitor did not start");
+        m.wait(Duration::from_secs(90), |e| {
+            e["k"] == "ready" || e["k"] == "error"
+        })
+        .filter(|e| e["k"] == "ready")
+        .unwrap_or_else(|| panic!("{script} did not start"));
         m
     }
 
@@ -137,7 +149,7 @@ impl Monitor {
             match self.proc.next_line(left.min(Duration::from_millis(50))) {
                 Some(line) => self.take(line),
                 None if self.proc.child.try_wait().ok().flatten().is_some() => {
-                    panic!("graph_monitor exited")
+                    panic!("{} exited", self.proc.name)
                 }
                 None => {}
             }

@@ -4,6 +4,7 @@
 //! subscriptions with the profiles in [`qos`], then its own loop until
 //! [`Shutdown::wait`] resolves. The node's logic lives in its library, not here.
 
+pub mod action;
 pub mod context;
 pub mod dds_health;
 pub mod help;
@@ -14,8 +15,11 @@ pub mod parameter_services;
 pub mod parameters;
 pub mod qos;
 pub mod ros_args;
+pub mod service;
 pub mod shutdown;
+pub mod wire;
 
+pub use action::ActionServerOf;
 pub use context::{
     ContextError, DiscoveryConfig, DiscoveryRange, SecurityConfig, SecurityStrategy, ENCLAVE_FILES,
 };
@@ -26,7 +30,9 @@ pub use parameters::{
     FromParam, NodeParameters, ParamError, ParamSpec, ParamType, ParamValue, ParameterSet,
 };
 pub use ros_args::{LogLevel, Remap, RosArgs, RosArgsError};
+pub use service::ServiceServer;
 pub use shutdown::Shutdown;
+pub use wire::Wire;
 
 // Re-exported so node crates use the same versions.
 pub use ros2_client;

@@ -338,10 +338,7 @@ impl RosNode {
         qos: &QosProfile,
     ) -> Result<(ros2_client::dds::rustdds::Topic, String), NodeError> {
         let full = self.resolve(name)?;
-        let (pkg, ty) = T::DESCRIPTION
-            .ros_type_name
-            .split_once('/')
-            .unwrap_or(("", T::DESCRIPTION.ros_type_name));
+        let (pkg, ty) = crate::service::split_type(T::DESCRIPTION.ros_type_name);
         let endpoint_err = |reason: String| NodeError::Endpoint {
             kind: "topic",
             topic: full.clone(),

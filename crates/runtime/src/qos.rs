@@ -86,3 +86,17 @@ pub fn clock() -> QosProfile {
 pub fn services() -> QosProfile {
     profile(true, false, 10)
 }
+/// `/plan_review`: reliable, transient local, keep last 1, so a reviewer who opens the
+/// topic late still sees the plan waiting for approval.
+pub fn plan_review() -> QosProfile {
+    profile(true, true, 1)
+}
+/// An action's feedback topic (rcl_action's default): reliable, volatile, keep last 10.
+pub fn action_feedback() -> QosProfile {
+    profile(true, false, 10)
+}
+/// An action's status topic (rcl_action_qos_profile_status_default): reliable, transient
+/// local, keep last 1.
+pub fn action_status() -> QosProfile {
+    profile(true, true, 1)
+}

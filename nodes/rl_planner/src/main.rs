@@ -1,6 +1,7 @@
 //! rl_planner: executes each SubgoalArray from /subgoals on the arm, sub-goal by
 //! sub-goal, with the reach policy and the precision servo, publishing
-//! /joint_velocity_cmd and /gripper_cmd at the control rate and /task_status throughout.
+//! /joint_velocity_cmd and /gripper_cmd at the control rate and /task_status throughout;
+//! a CANCELLED status for its task (a cancel, the operator's /stop) brings the arm to rest.
 //! The logic is in the library ([`ExecutionNode`]); this wires it to the topics.
 
 use std::path::PathBuf;

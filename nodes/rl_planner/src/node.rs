@@ -8,7 +8,8 @@ use arm_model::collision::ClearanceMargins;
 use arm_model::{ArmKinematics, RobotModel, ARM_DOF};
 use arm_planner_msgs::arm_planner_msgs as apm;
 use arm_planner_msgs::convert::{self, header, task_status};
-use arm_planner_msgs::{builtin_interfaces, sensor_msgs};
+use arm_planner_msgs::{builtin_interfaces, geometry_msgs, sensor_msgs};
+use nalgebra::Point3;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -183,10 +184,12 @@ pub fn status_message(stamp: builtin_interfaces::Time, event: &StatusEvent) -> a
             message,
             path_length,
             elapsed,
+            tool,
         } => apm::TaskStatus {
             current_subgoal: *index as u32,
             path_length: *path_length,
             elapsed: *elapsed,
+            tool_position: tool_position(tool),
             ..task_status(
                 header(stamp, ""),
                 task_id,
@@ -202,6 +205,7 @@ pub fn status_message(stamp: builtin_interfaces::Time, event: &StatusEvent) -> a
             total,
             path_length,
             elapsed,
+            tool,
         } => {
             let (state, message) = match outcome {
                 TaskOutcome::Succeeded => (
@@ -215,10 +219,15 @@ pub fn status_message(stamp: builtin_interfaces::Time, event: &StatusEvent) -> a
                 current_subgoal: (*index).min(total.saturating_sub(1)) as u32,
                 path_length: *path_length,
                 elapsed: *elapsed,
+                tool_position: tool_position(tool),
                 ..task_status(header(stamp, ""), task_id, state, *total as u32, message)
             }
         }
     }
+}
+
+fn tool_position(tool: &Option<Point3<f64>>) -> geometry_msgs::Point {
+    tool.as_ref().map(convert::point_msg).unwrap_or_default()
 }
 
 /// A plan refused on arrival: FAILED, and a running task carries on.
@@ -305,18 +314,24 @@ impl ExecutionNode {
     }
 
     /// A /task_status from anyone: someone else ending the running task (task_planner's
-    /// supervision after a stall of this loop, an operator) ends its motion too. This
-    /// node's own end of a task arrives after the task is over, so a terminal status for
-    /// the task still running is someone else's.
+    /// supervision after a stall of this loop, a cancel, an operator's stop) ends its
+    /// motion too. This node's own end of a task arrives after the task is over, so a
+    /// terminal status for the task still running is someone else's.
     pub fn on_task_status(&mut self, msg: &apm::TaskStatus, now: f64) -> ExecutorTick {
         let ended = matches!(
             convert::task_state(msg.state),
             Some(TaskState::Failed | TaskState::Cancelled)
         );
-        if ended && self.executor.task_id() == Some(msg.task_id.as_str()) {
+        if !ended {
+            return ExecutorTick::default();
+        }
+        if self.executor.task_id() == Some(msg.task_id.as_str()) {
             let reason = format!("ended elsewhere: {}", msg.message);
             return self.executor.cancel(&reason, now);
         }
+        // Ended before its plan got here (a cancel racing the hand-over): the plan, when
+        // it arrives, must not start.
+        self.taken.take(&msg.task_id);
         ExecutorTick::default()
     }
 

@@ -10,12 +10,14 @@
 //! - [`backend`]: the node's choice of planner (`auto`, `offline`, `llm`) and offline fallback;
 //! - [`lifecycle`]: a task's life from instruction to hand-over and supervision;
 //! - [`supervision`]: watching the tasks handed to the executor until it finishes them;
+//! - [`goals`]: the goals of the `/execute_instruction` action, each one task;
 //! - [`node`]: the node's parameters.
 //!
 //! The scene and the sub-goals are `arm_cell`'s types; their messages convert in
 //! `arm_planner_msgs::convert`.
 
 pub mod backend;
+pub mod goals;
 pub mod lifecycle;
 pub mod llm_client;
 pub mod llm_planner;
@@ -29,6 +31,7 @@ pub mod supervision;
 pub use backend::{
     Backend, BackendKind, LlmSettings, PlanFailure, Planned, PlannerChoice, UnknownPlanner,
 };
+pub use goals::{GoalBook, GoalState, GoalUpdate, TaskProgress};
 pub use lifecycle::{LifecycleConfig, Output, TaskLifecycle};
 pub use llm_client::{ChatReply, LlmClient, LlmConfig, LlmError, Usage, API_KEY_ENV};
 pub use llm_planner::{LlmPlanError, LlmPlanner, PlanOutcome, DEFAULT_MAX_REPAIRS};

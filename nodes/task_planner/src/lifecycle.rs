@@ -30,6 +30,11 @@ pub struct LifecycleConfig {
     pub execution_silence_timeout: Duration,
     /// An unacknowledged plan is sent again this often (zero: once).
     pub handover_resend_period: Duration,
+    /// Every plan waits for an operator's approval before it is handed over (an action
+    /// goal can also ask for it).
+    pub require_approval: bool,
+    /// A plan shown for review and neither approved nor rejected within this fails.
+    pub approval_timeout: Duration,
 }
 
 /// What the node must do besides sending plans.
@@ -47,12 +52,28 @@ pub enum Output {
         task_id: String,
         instruction: String,
     },
+    /// Show this task's plan for review ([`TaskLifecycle::plan_of`]): nothing moves until
+    /// it is approved.
+    Review { task_id: String },
+}
+
+/// Where a plan stands with the operator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Review {
+    NotNeeded,
+    /// Needs approval; `until` is set once it has been shown.
+    Awaiting {
+        until: Option<Instant>,
+    },
+    Approved,
 }
 
 /// A plan waiting for an executor.
 #[derive(Debug)]
 struct Pending<P> {
+    /// When it fails for want of an executor (counted from when it may be handed over).
     deadline: Instant,
+    review: Review,
     task_id: String,
     plan: P,
     total: u32,
@@ -68,6 +89,13 @@ pub struct TaskLifecycle<P> {
     count: u64,
     /// Accepted and not yet planned (queued or being planned).
     planning: BTreeSet<String>,
+    /// Cancelled while the planner had them: what it returns for them is dropped.
+    cancelled: BTreeSet<String>,
+    /// Tasks whose plan must be approved (the goal asked for it).
+    approval: BTreeSet<String>,
+    /// Tasks an executor reports EXECUTING that this node did not start (a plan published
+    /// on /subgoals by someone else): a stop cancels them too.
+    foreign: BTreeSet<String>,
     /// Every task not ended yet, with its instruction.
     active: BTreeMap<String, String>,
     pending: VecDeque<Pending<P>>,
@@ -83,6 +111,9 @@ impl<P> TaskLifecycle<P> {
             session,
             count: 0,
             planning: BTreeSet::new(),
+            cancelled: BTreeSet::new(),
+            foreign: BTreeSet::new(),
+            approval: BTreeSet::new(),
             active: BTreeMap::new(),
             pending: VecDeque::new(),
             supervisor,
@@ -100,7 +131,10 @@ impl<P> TaskLifecycle<P> {
 
     /// Whether anything is in flight (the node then polls without sleeping long).
     pub fn is_busy(&self) -> bool {
-        !self.pending.is_empty()
+        // A plan under review waits for a person: no need to poll fast for it.
+        self.pending
+            .iter()
+            .any(|p| !matches!(p.review, Review::Awaiting { until: Some(_) }))
     }
 
     /// An instruction arrived: a new task, PLANNING, then queued for the planner — or
@@ -114,6 +148,21 @@ impl<P> TaskLifecycle<P> {
             );
             return Vec::new();
         }
+        self.start(text).1
+    }
+
+    /// An action goal: always a task of its own (a client that sends the same instruction
+    /// twice means it twice), with its id; FAILED at once like an instruction when too long
+    /// or the queue is full.
+    pub fn on_goal(&mut self, text: &str, require_approval: bool) -> (String, Vec<Output>) {
+        let (task_id, out) = self.start(text.trim().to_string());
+        if require_approval && self.planning.contains(&task_id) {
+            self.approval.insert(task_id.clone());
+        }
+        (task_id, out)
+    }
+
+    fn start(&mut self, text: String) -> (String, Vec<Output>) {
         self.count += 1;
         let task_id = format!("task-{}-{}", self.session, self.count);
         tracing::info!("{task_id}: instruction {:?}", truncate(&text, 120));
@@ -130,7 +179,7 @@ impl<P> TaskLifecycle<P> {
                 self.config.max_instruction_length
             );
             out.push(status(&task_id, TaskState::Failed, 0, reason));
-            return out;
+            return (task_id, out);
         }
         // One being planned and queue_size waiting, as a bounded channel of queue_size holds.
         if self.planning.len() > self.config.queue_size {
@@ -139,19 +188,23 @@ impl<P> TaskLifecycle<P> {
                 self.config.queue_size
             );
             out.push(status(&task_id, TaskState::Failed, 0, reason));
-            return out;
+            return (task_id, out);
         }
         self.planning.insert(task_id.clone());
         self.active.insert(task_id.clone(), text.clone());
         out.push(Output::Plan {
-            task_id,
+            task_id: task_id.clone(),
             instruction: text,
         });
-        out
+        (task_id, out)
     }
 
     /// The planner failed the task.
     pub fn on_planning_failed(&mut self, task_id: &str, reason: String) -> Vec<Output> {
+        self.approval.remove(task_id);
+        if self.cancelled.remove(task_id) {
+            return Vec::new();
+        }
         self.planning.remove(task_id);
         self.active.remove(task_id);
         vec![status(task_id, TaskState::Failed, 0, reason)]
@@ -159,6 +212,10 @@ impl<P> TaskLifecycle<P> {
 
     /// The instruction's goal holds already: the task succeeds at once, nothing moves.
     pub fn on_already_done(&mut self, task_id: &str, what_holds: &str) -> Vec<Output> {
+        self.approval.remove(task_id);
+        if self.cancelled.remove(task_id) {
+            return Vec::new();
+        }
         self.planning.remove(task_id);
         self.active.remove(task_id);
         tracing::info!("{task_id}: nothing to do: {what_holds}");
@@ -173,10 +230,20 @@ impl<P> TaskLifecycle<P> {
     /// The planner made a plan of `total` sub-goals (`by` names the planner); it waits for
     /// an executor from `now` on.
     pub fn on_planned(&mut self, task_id: &str, plan: P, total: u32, by: String, now: Instant) {
+        let needs_approval = self.approval.remove(task_id) || self.config.require_approval;
+        if self.cancelled.remove(task_id) {
+            tracing::info!("{task_id}: planned after it was cancelled; the plan is dropped");
+            return;
+        }
         self.planning.remove(task_id);
         tracing::info!("{task_id}: {total} sub-goals from {by}");
         self.pending.push_back(Pending {
             deadline: now + self.config.executor_wait,
+            review: if needs_approval {
+                Review::Awaiting { until: None }
+            } else {
+                Review::NotNeeded
+            },
             task_id: task_id.to_string(),
             plan,
             total,
@@ -189,6 +256,9 @@ impl<P> TaskLifecycle<P> {
     pub fn on_task_status(&mut self, task_id: &str, state: Option<TaskState>, now: Instant) {
         if state.is_some_and(TaskState::is_terminal) {
             self.active.remove(task_id);
+            self.foreign.remove(task_id);
+        } else if state == Some(TaskState::Executing) && !self.active.contains_key(task_id) {
+            self.foreign.insert(task_id.to_string());
         }
         match state {
             Some(TaskState::Planning) => {}
@@ -210,7 +280,49 @@ impl<P> TaskLifecycle<P> {
         mut send: impl FnMut(&P) -> Result<(), String>,
     ) -> Vec<Output> {
         let mut out = Vec::new();
-        while let Some(p) = self.pending.front() {
+        while let Some(p) = self.pending.front_mut() {
+            // Plans are handed over in order, so one under review holds those behind it.
+            match p.review {
+                Review::Awaiting { until: None } => {
+                    p.review = Review::Awaiting {
+                        until: Some(now + self.config.approval_timeout),
+                    };
+                    let (task_id, total) = (p.task_id.clone(), p.total);
+                    out.push(Output::Review {
+                        task_id: task_id.clone(),
+                    });
+                    out.push(status(
+                        &task_id,
+                        TaskState::Planning,
+                        total,
+                        format!(
+                            "awaiting approval: {total} sub-goals planned by {}, shown on \
+                             /plan_review; nothing moves until /approve_plan (or \
+                             /reject_plan) is called, at most {:.0} s",
+                            p.by,
+                            self.config.approval_timeout.as_secs_f64()
+                        ),
+                    ));
+                    break;
+                }
+                Review::Awaiting { until: Some(t) } if now < t => break,
+                Review::Awaiting { until: Some(_) } => {
+                    let p = self.pending.pop_front().expect("front exists");
+                    self.active.remove(&p.task_id);
+                    out.push(status(
+                        &p.task_id,
+                        TaskState::Failed,
+                        p.total,
+                        format!(
+                            "the plan was not approved within approval_timeout ({:.0} s): \
+                             nothing was executed",
+                            self.config.approval_timeout.as_secs_f64()
+                        ),
+                    ));
+                    continue;
+                }
+                Review::NotNeeded | Review::Approved => {}
+            }
             if !executor_matched && now < p.deadline {
                 break;
             }
@@ -259,6 +371,85 @@ impl<P> TaskLifecycle<P> {
             }
         }
         out
+    }
+
+    /// The plan of a task waiting for an executor or for approval (the plan to show for
+    /// review is exactly the one handed over after approval).
+    pub fn plan_of(&self, task_id: &str) -> Option<&P> {
+        self.pending
+            .iter()
+            .find(|p| p.task_id == task_id)
+            .map(|p| &p.plan)
+    }
+
+    /// The task whose plan is shown for review, if any.
+    pub fn under_review(&self) -> Option<&str> {
+        self.pending
+            .iter()
+            .find(|p| matches!(p.review, Review::Awaiting { until: Some(_) }))
+            .map(|p| p.task_id.as_str())
+    }
+
+    /// The operator approves the plan under review at `now`: it is handed over as shown.
+    pub fn approve(&mut self, now: Instant) -> Result<String, String> {
+        let wait = self.config.executor_wait;
+        let p = self
+            .pending
+            .iter_mut()
+            .find(|p| matches!(p.review, Review::Awaiting { until: Some(_) }))
+            .ok_or_else(|| "no plan is awaiting approval".to_string())?;
+        p.review = Review::Approved;
+        p.deadline = now + wait;
+        tracing::info!("{}: plan approved", p.task_id);
+        Ok(p.task_id.clone())
+    }
+
+    /// The operator rejects the plan under review: the task fails, nothing moved.
+    pub fn reject(&mut self) -> Result<(String, Vec<Output>), String> {
+        let i = self
+            .pending
+            .iter()
+            .position(|p| matches!(p.review, Review::Awaiting { until: Some(_) }))
+            .ok_or_else(|| "no plan is awaiting approval".to_string())?;
+        let p = self.pending.remove(i).expect("index exists");
+        self.active.remove(&p.task_id);
+        let out = vec![status(
+            &p.task_id,
+            TaskState::Failed,
+            p.total,
+            "the operator rejected the plan: nothing was executed".into(),
+        )];
+        Ok((p.task_id, out))
+    }
+
+    /// Cancels `task_id` wherever it is (queued, being planned, waiting for an executor,
+    /// executing): CANCELLED with `reason`, which also tells the executor to bring the arm
+    /// to rest. Nothing for a task that has ended or was never known.
+    pub fn cancel(&mut self, task_id: &str, reason: &str) -> Vec<Output> {
+        if self.active.remove(task_id).is_none() {
+            return Vec::new();
+        }
+        if self.planning.remove(task_id) {
+            self.cancelled.insert(task_id.to_string());
+        }
+        self.approval.remove(task_id);
+        self.pending.retain(|p| p.task_id != task_id);
+        self.supervisor.forget(task_id);
+        tracing::info!("{task_id}: cancelled: {reason}");
+        vec![status(task_id, TaskState::Cancelled, 0, reason.to_string())]
+    }
+
+    /// An operator's stop: every task not ended is cancelled. Returns the statuses and the
+    /// ids cancelled.
+    pub fn stop(&mut self, reason: &str) -> (Vec<String>, Vec<Output>) {
+        let mut ids: Vec<String> = self.active.keys().cloned().collect();
+        let mut out: Vec<Output> = ids.iter().flat_map(|id| self.cancel(id, reason)).collect();
+        for id in std::mem::take(&mut self.foreign) {
+            tracing::info!("{id}: cancelled (not started here): {reason}");
+            out.push(status(&id, TaskState::Cancelled, 0, reason.to_string()));
+            ids.push(id);
+        }
+        (ids, out)
     }
 
     /// The node stops: every task not yet handed over fails, saying nothing was executed.
@@ -315,6 +506,8 @@ mod tests {
             executor_wait: Duration::from_secs(5),
             execution_silence_timeout: Duration::from_secs(2),
             handover_resend_period: Duration::from_millis(500),
+            require_approval: false,
+            approval_timeout: Duration::from_secs(30),
         }
     }
 
@@ -490,5 +683,149 @@ mod tests {
         let out = life.shut_down();
         let failed: Vec<_> = states(&out);
         assert_eq!(failed, [(b, TaskState::Failed), (c, TaskState::Failed)]);
+    }
+
+    #[test]
+    fn a_cancel_ends_a_task_wherever_it_is_and_what_the_planner_returns_later_is_dropped() {
+        let mut life = TaskLifecycle::new(config(), 1);
+        let t0 = Instant::now();
+        // Being planned: cancelled now, its plan dropped when it comes.
+        let a = planned_id(&life.on_instruction("a"));
+        assert_eq!(
+            states(&life.cancel(&a, "by a client")),
+            [(a.clone(), TaskState::Cancelled)]
+        );
+        life.on_planned(&a, "plan a", 3, "x".into(), t0);
+        assert!(!life.is_busy(), "the late plan is not held for an executor");
+        // Waiting for an executor: never handed over.
+        let b = planned_id(&life.on_instruction("b"));
+        life.on_planned(&b, "plan b", 3, "x".into(), t0);
+        life.cancel(&b, "by a client");
+        let never = |_: &&'static str| -> Result<(), String> { panic!("nothing is sent") };
+        assert!(life
+            .tick(t0 + Duration::from_secs(1), true, never)
+            .is_empty());
+        // Executing: no re-send, no silence failure afterwards.
+        let c = planned_id(&life.on_instruction("c"));
+        life.on_planned(&c, "plan c", 3, "x".into(), t0);
+        life.tick(t0, true, |_| Ok(()));
+        life.cancel(&c, "by a client");
+        assert!(life
+            .tick(t0 + Duration::from_secs(10), true, never)
+            .is_empty());
+        assert!(
+            life.cancel(&c, "again").is_empty(),
+            "an ended task is not cancelled twice"
+        );
+        // The same instruction afterwards is a new task.
+        assert_eq!(planned_id(&life.on_instruction("c")), "task-1-4");
+    }
+
+    #[test]
+    fn a_stop_cancels_every_task_and_the_next_instruction_is_accepted() {
+        let mut life = TaskLifecycle::new(config(), 1);
+        let t0 = Instant::now();
+        let a = planned_id(&life.on_instruction("a"));
+        life.on_planned(&a, "plan a", 3, "x".into(), t0);
+        life.tick(t0, true, |_| Ok(()));
+        let b = planned_id(&life.on_instruction("b"));
+        let (ids, out) = life.stop("operator stop");
+        assert_eq!(ids, [a.clone(), b.clone()]);
+        assert_eq!(
+            states(&out),
+            [(a, TaskState::Cancelled), (b.clone(), TaskState::Cancelled)]
+        );
+        assert!(life.on_planning_failed(&b, "late".into()).is_empty());
+        assert!(life.stop("again").0.is_empty());
+        // A task someone else handed to the executor is stopped too.
+        life.on_task_status("other-7", Some(TaskState::Executing), t0);
+        let (ids, out) = life.stop("operator stop");
+        assert_eq!(
+            (ids, states(&out)),
+            (
+                vec!["other-7".to_string()],
+                vec![("other-7".to_string(), TaskState::Cancelled)]
+            )
+        );
+        let (id, out) = life.on_goal("a", false);
+        assert_eq!(id, "task-1-3");
+        assert!(out.iter().any(|o| matches!(o, Output::Plan { .. })));
+        let (second, _) = life.on_goal("a", false);
+        assert_eq!(
+            second, "task-1-4",
+            "a goal is a task of its own, even repeated"
+        );
+    }
+
+    #[test]
+    fn a_plan_needing_approval_is_shown_and_handed_over_as_shown_only_once_approved() {
+        let mut life = TaskLifecycle::new(config(), 1);
+        let t0 = Instant::now();
+        let (a, _) = life.on_goal("a", true);
+        let b = planned_id(&life.on_instruction("b"));
+        life.on_planned(&a, "plan a", 3, "x".into(), t0);
+        life.on_planned(&b, "plan b", 2, "x".into(), t0);
+        let mut sent = Vec::new();
+        let out = life.tick(t0, true, |p| {
+            sent.push(*p);
+            Ok(())
+        });
+        assert!(
+            matches!(&out[0], Output::Review { task_id } if *task_id == a),
+            "{out:?}"
+        );
+        assert!(
+            matches!(&out[1], Output::Status { state: TaskState::Planning, message, .. } if message.contains("awaiting approval"))
+        );
+        assert!(
+            sent.is_empty(),
+            "nothing moves before approval, not even the plan behind it"
+        );
+        assert_eq!(life.under_review(), Some(a.as_str()));
+        assert_eq!(life.plan_of(&a), Some(&"plan a"));
+        assert!(life
+            .tick(t0 + Duration::from_secs(29), true, |_| panic!("held"))
+            .is_empty());
+        assert_eq!(life.approve(t0 + Duration::from_secs(29)), Ok(a.clone()));
+        life.tick(t0 + Duration::from_secs(29), true, |p| {
+            sent.push(*p);
+            Ok(())
+        });
+        assert_eq!(
+            sent,
+            ["plan a", "plan b"],
+            "the approved plan, as shown, then the next"
+        );
+        assert_eq!(life.approve(t0), Err("no plan is awaiting approval".into()));
+    }
+
+    #[test]
+    fn a_plan_not_approved_in_time_or_rejected_fails_and_nothing_is_handed_over() {
+        let mut config = config();
+        config.require_approval = true;
+        let mut life = TaskLifecycle::new(config, 1);
+        let t0 = Instant::now();
+        let never = |_: &&'static str| -> Result<(), String> { panic!("nothing is sent") };
+        let a = planned_id(&life.on_instruction("a"));
+        life.on_planned(&a, "plan a", 3, "x".into(), t0);
+        life.tick(t0, true, never);
+        let out = life.tick(t0 + Duration::from_secs(30), true, never);
+        assert!(
+            matches!(&out[0], Output::Status { state: TaskState::Failed, message, .. } if message.contains("not approved within")),
+            "{out:?}"
+        );
+        let b = planned_id(&life.on_instruction("b"));
+        life.on_planned(&b, "plan b", 3, "x".into(), t0);
+        assert!(life.reject().is_err(), "not shown yet");
+        life.tick(t0, true, never);
+        let (id, out) = life.reject().unwrap();
+        assert_eq!(
+            (id, states(&out)),
+            (b.clone(), vec![(b, TaskState::Failed)])
+        );
+        assert!(life
+            .tick(t0 + Duration::from_secs(60), true, never)
+            .is_empty());
+        assert!(!life.is_busy());
     }
 }

@@ -1,21 +1,47 @@
-//! task_planner: /instruction (std_msgs/String) → a validated plan on /subgoals, with
-//! /task_status PLANNING, then FAILED (with the reasons, nothing published) or handed to
-//! execution. Planning (the LLM's HTTP round trips included) runs on a worker thread, outside
-//! any async runtime, so the node keeps answering meanwhile. The task's life cycle is the
-//! library's ([`TaskLifecycle`]); this wires it to the topics and the worker.
+//! task_planner: /instruction (std_msgs/String) or a goal of the /execute_instruction
+//! action → a validated plan on /subgoals, with /task_status PLANNING, then FAILED (with the
+//! reasons, nothing published) or handed to execution; the /stop service and topic cancel
+//! every task; with approval required the plan waits on /plan_review for /approve_plan.
+//! Planning (the LLM's HTTP round trips included) runs on a worker thread, outside any
+//! async runtime, so the node keeps answering meanwhile. The task's life cycle and the
+//! action's goals are the library's ([`TaskLifecycle`], [`GoalBook`]); this wires them to
+//! the topics, services, the action and the worker.
 //!
 //! The planner is chosen by the `planner` parameter (auto, offline, llm); see
 //! `task_planner::backend` for the rules and for `llm.fallback_offline`.
 
+use std::collections::BTreeMap;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use arm_cell::{Scene, TaskState};
 use arm_planner_msgs::convert::{self, subgoal_array, task_status};
-use arm_planner_msgs::{arm_planner_msgs as apm, std_msgs};
-use arm_planner_runtime::{header, qos, RosNode};
-use task_planner::{Output, Plan, TaskLifecycle, TaskPlannerParams};
+use arm_planner_msgs::{arm_planner_msgs as apm, std_msgs, std_srvs};
+use arm_planner_runtime::action::{goal_bytes, goal_id};
+use arm_planner_runtime::ros2_client::action::{
+    CancelGoalResponse, GetResultResponse, GoalInfo, GoalStatusEnum, SendGoalResponse,
+};
+use arm_planner_runtime::ros2_client::action_msgs::{
+    CancelGoalResponseEnum, GoalStatus, GoalStatusArray,
+};
+use arm_planner_runtime::ros2_client::builtin_interfaces::Time as DdsTime;
+use arm_planner_runtime::ros2_client::RmwRequestId;
+use arm_planner_runtime::{header, qos, ActionServerOf, RosNode, ServiceServer, Wire};
+use task_planner::goals::{moved_block, GoalUuid};
+use task_planner::{
+    GoalBook, GoalState, Output, Plan, TaskLifecycle, TaskPlannerParams, TaskProgress,
+};
+
+type ExecuteInstruction = ActionServerOf<
+    apm::ExecuteInstructionGoal,
+    apm::ExecuteInstructionResult,
+    apm::ExecuteInstructionFeedback,
+>;
+type Goals = GoalBook<RmwRequestId, apm::ExecuteInstructionResult>;
+/// Finished goals are kept this long (and at most this many) for a late result request.
+const KEEP_FINISHED_GOALS: Duration = Duration::from_secs(300);
+const MAX_FINISHED_GOALS: usize = 64;
 
 struct Job {
     task_id: String,
@@ -53,6 +79,16 @@ fn main() -> Result<()> {
     let scene_sub = node.subscription::<apm::Scene>("scene", qos::scene())?;
     let subgoals_pub = node.publisher::<apm::SubgoalArray>("subgoals", qos::subgoals())?;
     let status_pub = node.publisher::<apm::TaskStatus>("task_status", qos::task_status())?;
+    let review_pub = node.publisher::<apm::SubgoalArray>("plan_review", qos::plan_review())?;
+    let stop_sub = node.subscription::<std_msgs::Empty>("stop", qos::instruction())?;
+    let stop_srv = node.service_server::<std_srvs::Trigger>("stop")?;
+    let approve_srv = node.service_server::<std_srvs::Trigger>("approve_plan")?;
+    let reject_srv = node.service_server::<std_srvs::Trigger>("reject_plan")?;
+    let action: ExecuteInstruction = node.action_server(
+        "execute_instruction",
+        "arm_planner_msgs",
+        "ExecuteInstruction",
+    )?;
     node.spawn_background()?;
 
     // The worker owns the planner and the latest scene; the main loop never waits on it.
@@ -108,6 +144,7 @@ fn main() -> Result<()> {
             }
         })?;
 
+    let own_statuses = std::cell::RefCell::new(Vec::<apm::TaskStatus>::new());
     let publish = |out: Vec<Output>| {
         for o in out {
             match o {
@@ -122,9 +159,12 @@ fn main() -> Result<()> {
                     }
                     let msg =
                         task_status(header(&node, ""), &task_id, state, total_subgoals, message);
-                    if let Err(e) = status_pub.publish(msg) {
+                    if let Err(e) = status_pub.publish(msg.clone()) {
                         tracing::warn!("/task_status: {e:?}");
                     }
+                    // DDS does not hand a node its own samples back: the goals follow them
+                    // from here.
+                    own_statuses.borrow_mut().push(msg);
                 }
                 Output::Plan {
                     task_id,
@@ -135,6 +175,8 @@ fn main() -> Result<()> {
                         instruction,
                     });
                 }
+                // Published from the main loop, which holds the life cycle (its plan).
+                Output::Review { .. } => {}
             }
         }
     };
@@ -144,9 +186,14 @@ fn main() -> Result<()> {
         .unwrap_or(0);
     let mut life: TaskLifecycle<apm::SubgoalArray> =
         TaskLifecycle::new(params.lifecycle(), session);
+    let mut goals: Goals = GoalBook::new(KEEP_FINISHED_GOALS, MAX_FINISHED_GOALS);
+    // The scene when each goal was accepted, to tell which block its task moved.
+    let mut start_scenes: BTreeMap<GoalUuid, Option<Scene>> = BTreeMap::new();
+    let mut latest_scene: Option<Scene> = None;
+    let now_ns = || node.node.time_now().to_nanos();
     let shutdown = node.shutdown();
     let changes = node.parameter_changes();
-    tracing::info!("waiting for /instruction");
+    tracing::info!("waiting for /instruction and /execute_instruction goals");
     while !shutdown.requested() {
         let mut idle = true;
         if changes.try_recv().is_ok() {
@@ -155,8 +202,115 @@ fn main() -> Result<()> {
             life.set_executor_wait(Duration::from_secs_f64(p.executor_wait));
         }
         while let Ok(Some((msg, _))) = scene_sub.take() {
-            let _ = scene_tx.send(convert::scene(&msg));
+            let scene = convert::scene(&msg);
+            latest_scene = Some(scene.clone());
+            let _ = scene_tx.send(scene);
             idle = false;
+        }
+        // The operator's stop wins over everything else this round. This node is /stop's
+        // only subscriber on purpose: a one-shot publish (`ros2 topic pub --once`) to a
+        // topic with two ros2-client subscribers can be lost (vendor/README.md); the
+        // executor follows through the CANCELLED statuses, within milliseconds.
+        while let Ok(Some(_)) = stop_sub.take() {
+            idle = false;
+            let (ids, out) = life.stop("stopped by the operator (/stop topic)");
+            tracing::warn!("/stop: cancelled {ids:?}");
+            publish(out);
+        }
+        while let Ok(Some((req, _))) = stop_srv.receive_request() {
+            idle = false;
+            let (ids, out) = life.stop("stopped by the operator (/stop service)");
+            tracing::warn!("/stop service: cancelled {ids:?}");
+            publish(out);
+            let message = if ids.is_empty() {
+                "stopped: no task was going".to_string()
+            } else {
+                format!("stopped: cancelled {}", ids.join(", "))
+            };
+            respond(&stop_srv, req, true, message);
+        }
+        while let Ok(Some((req, _))) = approve_srv.receive_request() {
+            idle = false;
+            match life.approve(Instant::now()) {
+                Ok(id) => respond(
+                    &approve_srv,
+                    req,
+                    true,
+                    format!("approved the plan of {id}: it is executed as shown on /plan_review"),
+                ),
+                Err(e) => respond(&approve_srv, req, false, e),
+            }
+        }
+        while let Ok(Some((req, _))) = reject_srv.receive_request() {
+            idle = false;
+            match life.reject() {
+                Ok((id, out)) => {
+                    publish(out);
+                    respond(&reject_srv, req, true, format!("rejected the plan of {id}"));
+                }
+                Err(e) => respond(&reject_srv, req, false, e),
+            }
+        }
+        while let Ok(Some((req, goal))) = action.receive_goal() {
+            idle = false;
+            let uuid = goal_bytes(&goal.goal_id);
+            let g = goal.goal.0;
+            let accepted = !goals.knows(&uuid) && !g.instruction.trim().is_empty();
+            let stamp = now_ns();
+            let response = SendGoalResponse {
+                accepted,
+                stamp: DdsTime::from_nanos(stamp),
+            };
+            if let Err(e) = action.send_goal_response(req, response) {
+                tracing::warn!("/execute_instruction goal response: {e:?}");
+            }
+            if !accepted {
+                tracing::warn!(
+                    "/execute_instruction: goal {:?} refused (an empty instruction or a repeated goal id)",
+                    goal.goal_id
+                );
+                continue;
+            }
+            let (task_id, out) = life.on_goal(&g.instruction, g.require_approval);
+            tracing::info!("/execute_instruction: goal {:?} is {task_id}", goal.goal_id);
+            goals.accept(uuid, task_id, stamp);
+            start_scenes.insert(uuid, latest_scene.clone());
+            publish(out);
+        }
+        while let Ok(Some((req, cancel))) = action.receive_cancel_request() {
+            idle = false;
+            let info = cancel.goal_info;
+            let decision =
+                goals.on_cancel_request(&goal_bytes(&info.goal_id), info.stamp.to_nanos());
+            for task in &decision.tasks {
+                publish(life.cancel(task, "cancelled by the action client"));
+            }
+            let response = CancelGoalResponse {
+                return_code: match decision.return_code {
+                    0 => CancelGoalResponseEnum::None,
+                    1 => CancelGoalResponseEnum::Rejected,
+                    2 => CancelGoalResponseEnum::UnknownGoal,
+                    _ => CancelGoalResponseEnum::GoalTerminated,
+                },
+                goals_canceling: decision
+                    .canceling
+                    .iter()
+                    .map(|(u, stamp)| GoalInfo {
+                        goal_id: goal_id(*u),
+                        stamp: DdsTime::from_nanos(*stamp),
+                    })
+                    .collect(),
+            };
+            if let Err(e) = action.send_cancel_response(req, response) {
+                tracing::warn!("/execute_instruction cancel response: {e:?}");
+            }
+        }
+        while let Ok(Some((req, r))) = action.receive_result_request() {
+            idle = false;
+            if let Some((req, code, result)) = goals.on_result_request(req, &goal_bytes(&r.goal_id))
+            {
+                send_result(&action, req, code, result);
+            }
         }
         while let Ok(Some((msg, _))) = instruction_sub.take() {
             idle = false;
@@ -191,8 +345,38 @@ fn main() -> Result<()> {
             }
         }
         // Only the executor reports EXECUTING or an end (the lifecycle ignores PLANNING).
+        let mut statuses: Vec<apm::TaskStatus> = own_statuses.borrow_mut().drain(..).collect();
         while let Ok(Some((st, _))) = status_sub.take() {
             life.on_task_status(&st.task_id, convert::task_state(st.state), Instant::now());
+            statuses.push(st);
+        }
+        for st in &statuses {
+            let Some(progress) = task_progress(st) else {
+                continue;
+            };
+            let Some(update) = goals.on_status(&st.task_id, progress, Instant::now()) else {
+                continue;
+            };
+            if let Some(fb) = &update.feedback {
+                let msg = Wire(feedback_msg(&update.task_id, fb));
+                if let Err(e) = action.send_feedback(goal_id(update.goal), msg) {
+                    tracing::warn!("/execute_instruction feedback: {e:?}");
+                }
+            }
+            if let Some(end) = &update.ended {
+                let before = start_scenes.remove(&update.goal).flatten();
+                let result =
+                    result_msg(&update.task_id, end, before.as_ref(), latest_scene.as_ref());
+                for (req, state, result) in goals.set_result(&update.goal, result) {
+                    send_result(&action, req, state as i8, result);
+                }
+            }
+        }
+        goals.expire(Instant::now());
+        if let Some(list) = goals.take_status_list() {
+            if let Err(e) = action.send_goal_statuses(status_array(&list)) {
+                tracing::warn!("/execute_instruction status: {e:?}");
+            }
         }
         if life.is_busy() {
             idle = false;
@@ -205,6 +389,15 @@ fn main() -> Result<()> {
                 .publish(msg.clone())
                 .map_err(|e| format!("{e:?}"))
         });
+        for o in &out {
+            if let Output::Review { task_id } = o {
+                if let Some(plan) = life.plan_of(task_id) {
+                    if let Err(e) = review_pub.publish(plan.clone()) {
+                        tracing::warn!("/plan_review: {e:?}");
+                    }
+                }
+            }
+        }
         publish(out);
         if idle {
             std::thread::sleep(Duration::from_millis(5));
@@ -220,4 +413,113 @@ fn main() -> Result<()> {
     }
     tracing::info!("task_planner stopping");
     Ok(())
+}
+
+fn respond(
+    server: &ServiceServer<std_srvs::Trigger>,
+    req: RmwRequestId,
+    success: bool,
+    message: String,
+) {
+    if !success {
+        tracing::warn!("{message}");
+    }
+    if let Err(e) = server.send_response(req, Wire(std_srvs::TriggerResponse { success, message }))
+    {
+        tracing::warn!("service response: {e:?}");
+    }
+}
+
+fn send_result(
+    action: &ExecuteInstruction,
+    req: RmwRequestId,
+    code: i8,
+    result: apm::ExecuteInstructionResult,
+) {
+    let status = match code {
+        1 => GoalStatusEnum::Accepted,
+        2 => GoalStatusEnum::Executing,
+        3 => GoalStatusEnum::Canceling,
+        4 => GoalStatusEnum::Succeeded,
+        5 => GoalStatusEnum::Canceled,
+        6 => GoalStatusEnum::Aborted,
+        _ => GoalStatusEnum::Unknown,
+    };
+    let response = GetResultResponse {
+        status,
+        result: Wire(result),
+    };
+    if let Err(e) = action.send_result(req, response) {
+        tracing::warn!("/execute_instruction result: {e:?}");
+    }
+}
+
+fn status_array(list: &[(GoalUuid, i64, GoalState)]) -> GoalStatusArray {
+    GoalStatusArray {
+        status_list: list
+            .iter()
+            .map(|(uuid, stamp, state)| GoalStatus {
+                goal_info: GoalInfo {
+                    goal_id: goal_id(*uuid),
+                    stamp: DdsTime::from_nanos(*stamp),
+                },
+                status: match state {
+                    GoalState::Accepted => GoalStatusEnum::Accepted,
+                    GoalState::Executing => GoalStatusEnum::Executing,
+                    GoalState::Canceling => GoalStatusEnum::Canceling,
+                    GoalState::Succeeded => GoalStatusEnum::Succeeded,
+                    GoalState::Canceled => GoalStatusEnum::Canceled,
+                    GoalState::Aborted => GoalStatusEnum::Aborted,
+                },
+            })
+            .collect(),
+    }
+}
+
+fn task_progress(st: &apm::TaskStatus) -> Option<TaskProgress> {
+    Some(TaskProgress {
+        state: convert::task_state(st.state)?,
+        current_subgoal: st.current_subgoal,
+        total_subgoals: st.total_subgoals,
+        message: st.message.clone(),
+        tool_position: convert::point(&st.tool_position).into(),
+        path_length: st.path_length,
+        elapsed: st.elapsed,
+    })
+}
+
+fn feedback_msg(task_id: &str, p: &TaskProgress) -> apm::ExecuteInstructionFeedback {
+    apm::ExecuteInstructionFeedback {
+        task_id: task_id.to_string(),
+        state: convert::task_state_code(p.state),
+        current_subgoal: p.current_subgoal,
+        total_subgoals: p.total_subgoals,
+        message: p.message.clone(),
+        tool_position: convert::point_msg(&p.tool_position.into()),
+        path_length: p.path_length,
+        elapsed: p.elapsed,
+    }
+}
+
+/// The goal's result: how the task ended, and where the block it moved is now.
+fn result_msg(
+    task_id: &str,
+    end: &TaskProgress,
+    before: Option<&Scene>,
+    after: Option<&Scene>,
+) -> apm::ExecuteInstructionResult {
+    let mut result = apm::ExecuteInstructionResult {
+        state: convert::task_state_code(end.state),
+        task_id: task_id.to_string(),
+        message: end.message.clone(),
+        path_length: end.path_length,
+        execution_time: end.elapsed,
+        ..Default::default()
+    };
+    if let Some(moved) = before.zip(after).and_then(|(b, a)| moved_block(b, a)) {
+        result.object_id = moved.block.id.clone();
+        result.object_pose = convert::pose_msg(&moved.block.pose());
+        result.object_in = moved.bin.map(|b| b.id.clone()).unwrap_or_default();
+    }
+    result
 }

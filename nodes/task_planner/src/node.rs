@@ -49,6 +49,12 @@ pub struct TaskPlannerParams {
     /// How long an instruction waits for a first /scene (s).
     #[schemars(range(min = 0.0, max = 60.0))]
     pub scene_timeout: f64,
+    /// Every validated plan is shown on /plan_review and waits for /approve_plan before
+    /// the arm moves (on for the real arm; an action goal can also ask for it).
+    pub require_approval: bool,
+    /// A plan under review that is neither approved nor rejected within this fails (s).
+    #[schemars(range(min = 1.0, max = 3600.0))]
+    pub approval_timeout: f64,
     /// The limits every plan is validated against.
     pub safety: SafetyParams,
 }
@@ -114,6 +120,8 @@ impl Default for TaskPlannerParams {
             queue_size: 8,
             max_instruction_length: 500,
             scene_timeout: 5.0,
+            require_approval: false,
+            approval_timeout: 60.0,
             safety: SafetyParams {
                 approach_height: safety.approach_height,
                 workspace: safety.workspace,
@@ -140,6 +148,8 @@ impl TaskPlannerParams {
             executor_wait: Duration::from_secs_f64(self.executor_wait),
             execution_silence_timeout: Duration::from_secs_f64(self.execution_silence_timeout),
             handover_resend_period: Duration::from_secs_f64(self.handover_resend_period),
+            require_approval: self.require_approval,
+            approval_timeout: Duration::from_secs_f64(self.approval_timeout),
         }
     }
 

@@ -109,6 +109,11 @@ impl<P> ExecutionSupervisor<P> {
         }
     }
 
+    /// Stops watching `task_id` (it was cancelled here): no re-sends, no silence failure.
+    pub fn forget(&mut self, task_id: &str) {
+        self.watched.remove(task_id);
+    }
+
     /// Whether the executor has not yet reported on `task_id` (handed over, not finished).
     pub fn awaits_acknowledgement(&self, task_id: &str) -> bool {
         self.watched.get(task_id).is_some_and(|w| !w.acknowledged)

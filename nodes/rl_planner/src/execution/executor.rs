@@ -100,6 +100,8 @@ pub enum StatusEvent {
         message: String,
         path_length: f64,
         elapsed: f64,
+        /// The TCP in base_link (none before the first joint state).
+        tool: Option<Point3<f64>>,
     },
     Finished {
         task_id: String,
@@ -108,6 +110,7 @@ pub enum StatusEvent {
         total: usize,
         path_length: f64,
         elapsed: f64,
+        tool: Option<Point3<f64>>,
     },
 }
 
@@ -213,6 +216,7 @@ impl SubgoalExecutor {
     }
 
     fn finish(&mut self, outcome: TaskOutcome, now: f64) -> StatusEvent {
+        let tool = self.tool();
         let t = self.task.take().expect("finish with a task");
         StatusEvent::Finished {
             task_id: t.plan.task_id,
@@ -221,6 +225,7 @@ impl SubgoalExecutor {
             total: t.plan.steps.len(),
             path_length: t.path_length,
             elapsed: now - t.started,
+            tool,
         }
     }
 
@@ -280,7 +285,14 @@ impl SubgoalExecutor {
             message,
             path_length: t.path_length,
             elapsed: now - t.started,
+            tool: self.tool(),
         }
+    }
+
+    /// Where the TCP is, from the latest joint state.
+    fn tool(&self) -> Option<Point3<f64>> {
+        let q = self.feedback.as_ref()?.q;
+        Some(self.kinematics.tcp_position(&q))
     }
 
     fn fail(&mut self, reason: String, now: f64) -> ExecutorTick {
