@@ -2,7 +2,7 @@
 //! planner makes: the soak's two deterministic failures (seed 1, tasks 19 and 98: on the
 //! way down to the block the forearm swept into a pillar and jammed there) are refused
 //! before any motion, naming the sub-goal, the link and the pillar; the README's demo
-//! task previews clear to its end.
+//! task previews clear to its end, also from the middle with the block in the gripper.
 
 use arm_cell::{AssetRoot, Scene, HOME};
 use arm_model::collision::{ArmBody, ClearanceMargins};
@@ -181,4 +181,53 @@ fn the_demo_task_previews_clear_to_its_end() {
         tool: 0.003,
     };
     assert!(preview.run(&plan, &scene, &at_home()).is_err());
+}
+
+/// The preview began every plan with the gripper open: a plan arriving while the arm held a
+/// block (one that pre-empts a running task, or the next task after a cancel mid-carry) saw
+/// that block between the pads as an obstacle and was refused ("gripper_finger_right would
+/// come within 0.001 m of green_block, 0.0 s into the plan").
+#[test]
+fn a_plan_previewed_from_a_gripper_closed_on_its_block_carries_the_block() {
+    let Setup { model, mut preview } = setup();
+    let assets = AssetRoot::locate().unwrap();
+    let mut scene = Scene::from_yaml_file(assets.scene("default")).unwrap();
+    scene.canonicalize_colors();
+    let planned = OfflinePlanner::new(SafetyLimits::default())
+        .plan("put the red block in the blue bin", &scene)
+        .unwrap();
+    let msg = subgoal_array(
+        std_msgs::Header::default(),
+        "demo",
+        "put the red block in the blue bin",
+        "offline",
+        &planned.subgoals,
+    );
+    let plan = plan_checker(&model).check(&msg).unwrap();
+    let grasp = planned
+        .subgoals
+        .iter()
+        .position(|s| s.action_type == arm_cell::ActionType::CloseGripper)
+        .unwrap();
+    let part = |steps: std::ops::Range<usize>| ExecutionPlan {
+        task_id: "demo".into(),
+        steps: plan.steps[steps].to_vec(),
+    };
+    // Up to the grasp: the arm ends with the fingers closed on the red block.
+    let picked = preview
+        .run(&part(0..grasp + 1), &scene, &at_home())
+        .unwrap();
+    assert_eq!(picked.outcome, Some(TaskOutcome::Succeeded), "{picked:?}");
+    assert!(picked.end_finger < 0.03, "closed on the block: {picked:?}");
+    // The rest, from there, as a new plan: lifted, carried and released, no contact.
+    let holding = JointFeedback {
+        q: picked.end,
+        qdot: [0.0; 6],
+        fingers: vec![picked.end_finger; 2],
+        time: 0.0,
+    };
+    let carried = preview
+        .run(&part(grasp + 1..plan.steps.len()), &scene, &holding)
+        .unwrap_or_else(|c| panic!("refused from a closed gripper: {c}"));
+    assert_eq!(carried.outcome, Some(TaskOutcome::Succeeded), "{carried:?}");
 }

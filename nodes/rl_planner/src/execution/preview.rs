@@ -56,7 +56,13 @@ pub struct PreviewOutcome {
     pub duration: f64,
     /// The executor's verdict on the kinematic arm (None: the preview ran out of time).
     pub outcome: Option<TaskOutcome>,
+    /// Where the motion leaves the arm: its joints and the fingers' opening (m).
+    pub end: JointVector,
+    pub end_finger: f64,
 }
+
+/// Fingers opened less than this (m) are a closed gripper.
+const CLOSED_BELOW: f64 = FINGER_OPEN - 0.005;
 
 pub struct MotionPreview {
     executor: SubgoalExecutor,
@@ -100,13 +106,20 @@ impl MotionPreview {
     ) -> Result<PreviewOutcome, Box<PredictedContact>> {
         self.cell.reset(scene);
         let mut finger = start.fingers.first().copied().unwrap_or(FINGER_OPEN);
-        let mut closing = false;
+        // The gripper as the arm has it: closed, it holds the block between its pads from
+        // the start (left open, that block would count as an obstacle touching the pads).
+        let mut closing = finger < CLOSED_BELOW;
+        if closing {
+            self.cell.close_gripper(&start.q, finger, &self.margins);
+        }
         if self.arm.set_state(&start.q, &start.qdot).is_err() {
             // A state out of the model's limits: the live executor will report it.
             return Ok(PreviewOutcome {
                 closest: None,
                 duration: 0.0,
                 outcome: None,
+                end: start.q,
+                end_finger: finger,
             });
         }
         self.clock += 10.0;
@@ -117,11 +130,14 @@ impl MotionPreview {
         let mut index = 0;
         loop {
             let now = self.clock;
+            let end = *self.arm.q();
             let ended = |outcome, closest| {
                 Ok(PreviewOutcome {
                     closest,
                     duration: now - t0,
                     outcome,
+                    end,
+                    end_finger: finger,
                 })
             };
             if now - t0 > self.max_duration {
