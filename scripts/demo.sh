@@ -7,7 +7,8 @@
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
-bash scripts/setup.sh
+# cargo-fuzz (minutes to install) only serves scripts/fuzz.sh; the test command installs it.
+ARM_PLANNER_SKIP_FUZZ=1 bash scripts/setup.sh
 # The same build as scripts/test.sh, so either command reuses the other's artifacts.
 cargo build --workspace --all-targets --locked
 # shellcheck disable=SC1091
