@@ -11,12 +11,14 @@
 //! - [`lifecycle`]: a task's life from instruction to hand-over and supervision;
 //! - [`supervision`]: watching the tasks handed to the executor until it finishes them;
 //! - [`goals`]: the goals of the `/execute_instruction` action, each one task;
+//! - [`goal_messages`]: the action's feedback, result and status messages;
 //! - [`node`]: the node's parameters.
 //!
 //! The scene and the sub-goals are `arm_cell`'s types; their messages convert in
 //! `arm_planner_msgs::convert`.
 
 pub mod backend;
+pub mod goal_messages;
 pub mod goals;
 pub mod lifecycle;
 pub mod llm_client;

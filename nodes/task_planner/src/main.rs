@@ -20,18 +20,14 @@ use arm_planner_msgs::convert::{self, subgoal_array, task_status};
 use arm_planner_msgs::{arm_planner_msgs as apm, std_msgs, std_srvs};
 use arm_planner_runtime::action::{goal_bytes, goal_id};
 use arm_planner_runtime::ros2_client::action::{
-    CancelGoalResponse, GetResultResponse, GoalInfo, GoalStatusEnum, SendGoalResponse,
+    CancelGoalResponse, GetResultResponse, GoalInfo, SendGoalResponse,
 };
-use arm_planner_runtime::ros2_client::action_msgs::{
-    CancelGoalResponseEnum, GoalStatus, GoalStatusArray,
-};
+use arm_planner_runtime::ros2_client::action_msgs::CancelGoalResponseEnum;
 use arm_planner_runtime::ros2_client::builtin_interfaces::Time as DdsTime;
 use arm_planner_runtime::ros2_client::RmwRequestId;
 use arm_planner_runtime::{header, qos, ActionServerOf, RosNode, ServiceServer, Wire};
-use task_planner::goals::{moved_block, GoalUuid};
-use task_planner::{
-    GoalBook, GoalState, Output, Plan, TaskLifecycle, TaskPlannerParams, TaskProgress,
-};
+use task_planner::goals::GoalUuid;
+use task_planner::{goal_messages, GoalBook, Output, Plan, TaskLifecycle, TaskPlannerParams};
 
 type ExecuteInstruction = ActionServerOf<
     apm::ExecuteInstructionGoal,
@@ -351,22 +347,26 @@ fn main() -> Result<()> {
             statuses.push(st);
         }
         for st in &statuses {
-            let Some(progress) = task_progress(st) else {
+            let Some(progress) = goal_messages::progress(st) else {
                 continue;
             };
             let Some(update) = goals.on_status(&st.task_id, progress, Instant::now()) else {
                 continue;
             };
             if let Some(fb) = &update.feedback {
-                let msg = Wire(feedback_msg(&update.task_id, fb));
+                let msg = Wire(goal_messages::feedback(&update.task_id, fb));
                 if let Err(e) = action.send_feedback(goal_id(update.goal), msg) {
                     tracing::warn!("/execute_instruction feedback: {e:?}");
                 }
             }
             if let Some(end) = &update.ended {
                 let before = start_scenes.remove(&update.goal).flatten();
-                let result =
-                    result_msg(&update.task_id, end, before.as_ref(), latest_scene.as_ref());
+                let result = goal_messages::result(
+                    &update.task_id,
+                    end,
+                    before.as_ref(),
+                    latest_scene.as_ref(),
+                );
                 for (req, state, result) in goals.set_result(&update.goal, result) {
                     send_result(&action, req, state as i8, result);
                 }
@@ -374,7 +374,7 @@ fn main() -> Result<()> {
         }
         goals.expire(Instant::now());
         if let Some(list) = goals.take_status_list() {
-            if let Err(e) = action.send_goal_statuses(status_array(&list)) {
+            if let Err(e) = action.send_goal_statuses(goal_messages::status_array(&list)) {
                 tracing::warn!("/execute_instruction status: {e:?}");
             }
         }
@@ -436,90 +436,11 @@ fn send_result(
     code: i8,
     result: apm::ExecuteInstructionResult,
 ) {
-    let status = match code {
-        1 => GoalStatusEnum::Accepted,
-        2 => GoalStatusEnum::Executing,
-        3 => GoalStatusEnum::Canceling,
-        4 => GoalStatusEnum::Succeeded,
-        5 => GoalStatusEnum::Canceled,
-        6 => GoalStatusEnum::Aborted,
-        _ => GoalStatusEnum::Unknown,
-    };
     let response = GetResultResponse {
-        status,
+        status: goal_messages::goal_status(code),
         result: Wire(result),
     };
     if let Err(e) = action.send_result(req, response) {
         tracing::warn!("/execute_instruction result: {e:?}");
     }
-}
-
-fn status_array(list: &[(GoalUuid, i64, GoalState)]) -> GoalStatusArray {
-    GoalStatusArray {
-        status_list: list
-            .iter()
-            .map(|(uuid, stamp, state)| GoalStatus {
-                goal_info: GoalInfo {
-                    goal_id: goal_id(*uuid),
-                    stamp: DdsTime::from_nanos(*stamp),
-                },
-                status: match state {
-                    GoalState::Accepted => GoalStatusEnum::Accepted,
-                    GoalState::Executing => GoalStatusEnum::Executing,
-                    GoalState::Canceling => GoalStatusEnum::Canceling,
-                    GoalState::Succeeded => GoalStatusEnum::Succeeded,
-                    GoalState::Canceled => GoalStatusEnum::Canceled,
-                    GoalState::Aborted => GoalStatusEnum::Aborted,
-                },
-            })
-            .collect(),
-    }
-}
-
-fn task_progress(st: &apm::TaskStatus) -> Option<TaskProgress> {
-    Some(TaskProgress {
-        state: convert::task_state(st.state)?,
-        current_subgoal: st.current_subgoal,
-        total_subgoals: st.total_subgoals,
-        message: st.message.clone(),
-        tool_position: convert::point(&st.tool_position).into(),
-        path_length: st.path_length,
-        elapsed: st.elapsed,
-    })
-}
-
-fn feedback_msg(task_id: &str, p: &TaskProgress) -> apm::ExecuteInstructionFeedback {
-    apm::ExecuteInstructionFeedback {
-        task_id: task_id.to_string(),
-        state: convert::task_state_code(p.state),
-        current_subgoal: p.current_subgoal,
-        total_subgoals: p.total_subgoals,
-        message: p.message.clone(),
-        tool_position: convert::point_msg(&p.tool_position.into()),
-        path_length: p.path_length,
-        elapsed: p.elapsed,
-    }
-}
-
-/// The goal's result: how the task ended, and where the block it moved is now.
-fn result_msg(
-    task_id: &str,
-    end: &TaskProgress,
-    before: Option<&Scene>,
-    after: Option<&Scene>,
-) -> apm::ExecuteInstructionResult {
-    let mut result = apm::ExecuteInstructionResult {
-        state: convert::task_state_code(end.state),
-        task_id: task_id.to_string(),
-        message: end.message.clone(),
-        path_length: end.path_length,
-        execution_time: end.elapsed,
-        ..Default::default()
-    };
-    if let Some(moved) = before.zip(after).and_then(|(b, a)| moved_block(b, a)) {
-        result.object_id = moved.block.id.clone();
-        result.object_pose = convert::pose_msg(&moved.block.pose());
-        result.object_in = moved.bin.map(|b| b.id.clone()).unwrap_or_default();
-    }
-    result
 }
