@@ -151,13 +151,13 @@ fn the_soak_plans_whose_forearm_meets_a_pillar_are_refused_naming_the_link_and_t
     }
 }
 
-#[test]
-fn the_demo_task_previews_clear_to_its_end() {
-    let Setup { model, mut preview } = setup();
+/// The README's demo task in the default scene: the scene, the offline planner's plan and
+/// the plan as rl_planner checked it.
+fn demo_plan(model: &RobotModel) -> (Scene, task_planner::Plan, ExecutionPlan) {
     let assets = AssetRoot::locate().unwrap();
     let mut scene = Scene::from_yaml_file(assets.scene("default")).unwrap();
     scene.canonicalize_colors();
-    let plan = OfflinePlanner::new(SafetyLimits::default())
+    let planned = OfflinePlanner::new(SafetyLimits::default())
         .plan("put the red block in the blue bin", &scene)
         .unwrap();
     let msg = subgoal_array(
@@ -165,9 +165,16 @@ fn the_demo_task_previews_clear_to_its_end() {
         "demo",
         "put the red block in the blue bin",
         "offline",
-        &plan.subgoals,
+        &planned.subgoals,
     );
-    let plan = plan_checker(&model).check(&msg).unwrap();
+    let plan = plan_checker(model).check(&msg).unwrap();
+    (scene, planned, plan)
+}
+
+#[test]
+fn the_demo_task_previews_clear_to_its_end() {
+    let Setup { model, mut preview } = setup();
+    let (scene, _, plan) = demo_plan(&model);
     let seen = preview.run(&plan, &scene, &at_home()).unwrap();
     println!("{seen:?}");
     assert_eq!(seen.outcome, Some(TaskOutcome::Succeeded));
@@ -190,20 +197,7 @@ fn the_demo_task_previews_clear_to_its_end() {
 #[test]
 fn a_plan_previewed_from_a_gripper_closed_on_its_block_carries_the_block() {
     let Setup { model, mut preview } = setup();
-    let assets = AssetRoot::locate().unwrap();
-    let mut scene = Scene::from_yaml_file(assets.scene("default")).unwrap();
-    scene.canonicalize_colors();
-    let planned = OfflinePlanner::new(SafetyLimits::default())
-        .plan("put the red block in the blue bin", &scene)
-        .unwrap();
-    let msg = subgoal_array(
-        std_msgs::Header::default(),
-        "demo",
-        "put the red block in the blue bin",
-        "offline",
-        &planned.subgoals,
-    );
-    let plan = plan_checker(&model).check(&msg).unwrap();
+    let (scene, planned, plan) = demo_plan(&model);
     let grasp = planned
         .subgoals
         .iter()

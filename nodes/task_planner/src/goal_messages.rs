@@ -94,7 +94,7 @@ pub fn status_array(list: &[(GoalUuid, i64, GoalState)]) -> GoalStatusArray {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use arm_cell::{ObjectKind, TaskState};
+    use arm_cell::TaskState;
 
     #[test]
     fn a_status_becomes_feedback_and_its_end_a_result_naming_the_block_and_its_bin() {
@@ -116,20 +116,7 @@ mod tests {
         assert_eq!((fb.current_subgoal, fb.total_subgoals), (3, 9));
         assert_eq!(fb.tool_position.y, 0.1);
 
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../assets/scenes/default.yaml"
-        );
-        let before = Scene::from_yaml_file(path).unwrap();
-        let mut after = before.clone();
-        let bin = after.bins().next().unwrap().clone();
-        let block = after
-            .objects
-            .iter_mut()
-            .find(|o| o.kind == ObjectKind::Block)
-            .unwrap();
-        block.position = bin.position;
-        let id = block.id.clone();
+        let (before, after, id, bin) = crate::goals::tests::a_block_moved_into_a_bin();
         let r = result("task-1", &end, Some(&before), Some(&after));
         assert_eq!(r.state, apm::TaskStatus::SUCCEEDED);
         assert_eq!((r.path_length, r.execution_time), (0.7, 4.5));

@@ -314,7 +314,7 @@ pub fn moved_block<'a>(before: &Scene, after: &'a Scene) -> Option<MovedBlock<'a
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn progress(state: TaskState) -> TaskProgress {
@@ -402,23 +402,30 @@ mod tests {
         );
     }
 
-    #[test]
-    fn the_result_names_the_block_moved_most_and_the_bin_holding_it() {
+    /// The default scene, and the same with its first block moved into its first bin (with
+    /// that block's and that bin's ids).
+    pub(crate) fn a_block_moved_into_a_bin() -> (Scene, Scene, String, SceneObject) {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../assets/scenes/default.yaml"
         );
         let before = Scene::from_yaml_file(std::path::Path::new(path)).unwrap();
         let mut after = before.clone();
-        assert_eq!(moved_block(&before, &after), None, "nothing moved");
         let bin = after.bins().next().unwrap().clone();
         let block = after
             .objects
             .iter_mut()
             .find(|o| o.kind == ObjectKind::Block)
             .unwrap();
-        block.position = [bin.position[0], bin.position[1], bin.position[2]];
+        block.position = bin.position;
         let id = block.id.clone();
+        (before, after, id, bin)
+    }
+
+    #[test]
+    fn the_result_names_the_block_moved_most_and_the_bin_holding_it() {
+        let (before, after, id, bin) = a_block_moved_into_a_bin();
+        assert_eq!(moved_block(&before, &before), None, "nothing moved");
         let moved = moved_block(&before, &after).unwrap();
         assert_eq!(moved.block.id, id);
         assert_eq!(moved.bin.map(|b| b.id.as_str()), Some(bin.id.as_str()));
