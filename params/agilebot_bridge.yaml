@@ -13,6 +13,11 @@ agilebot_bridge:
     velocity_cap_fraction: 0.1
     acceleration_limit: 2.0
     soft_limit_margin: 0.05
+    # The collision guard on every segment: links kept guard_margin, fingers
+    # guard_tool_margin from the scene's table, bins and obstacles (not its blocks).
+    collision_guard: true
+    guard_margin: 0.005
+    guard_tool_margin: 0.003
     # Commands stop: rest within command_timeout + ramp_time. Feedback stops: stop.
     command_timeout: 0.1
     ramp_time: 0.1

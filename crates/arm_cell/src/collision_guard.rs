@@ -13,9 +13,10 @@
 //! becomes the present clearance.
 
 use arm_model::collision::{
-    ArmBody, AttachedObject, Clearance, ClearanceMargins, CollisionChecker, MotionContact,
+    ArmBody, AttachedObject, BodyError, Clearance, ClearanceMargins, CollisionChecker,
+    MotionContact,
 };
-use arm_model::{JointVector, ARM_DOF};
+use arm_model::{JointVector, RobotModel, ARM_DOF};
 
 use crate::collision_scene::update_collision_checker;
 use crate::planning_scene::HeldSupports;
@@ -53,6 +54,24 @@ const SCALES: [f64; 5] = [1.0, 0.5, 0.25, 0.125, 0.0625];
 const ESCAPE_SLACK: f64 = 5e-4;
 
 impl CollisionGuard {
+    /// A guard on `model`'s body in `scene`, keeping `margins`, checking every `period` (s),
+    /// braking at `acceleration` (rad/s², every joint): how sim_node and the bridge make
+    /// theirs from their parameters.
+    pub fn for_model(
+        model: &RobotModel,
+        scene: &Scene,
+        margins: ClearanceMargins,
+        acceleration: f64,
+        period: f64,
+    ) -> Result<Self, BodyError> {
+        let config = GuardConfig {
+            margins,
+            acceleration: [acceleration; ARM_DOF],
+            period,
+        };
+        Ok(Self::new(ArmBody::new(model)?, scene, config))
+    }
+
     pub fn new(body: ArmBody, scene: &Scene, config: GuardConfig) -> Self {
         let mut guard = Self {
             checker: CollisionChecker::new(body),

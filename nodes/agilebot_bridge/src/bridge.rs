@@ -8,8 +8,12 @@
 //! control → `Idle`. Any alarm, loss of readiness, feedback older than
 //! `feedback_timeout` or loss of the link while moving → `stop` sent → `Faulted`, until
 //! the controller is ready again and a new command comes.
+//!
+//! With a collision guard (`arm_cell::CollisionGuard`, on the cell's fixed solids: the
+//! bridge does not perceive, so blocks are not in it) every segment's command is first
+//! scaled so that the motion it implies keeps the arm its margin from them.
 
-use arm_cell::{validate_command, ErrorThrottle};
+use arm_cell::{validate_command, CollisionGuard, ErrorThrottle};
 use arm_model::{JointLimits, ARM_DOF};
 
 use crate::gripper::GripperModel;
@@ -121,6 +125,9 @@ pub struct Bridge {
     reported_ready: bool,
     known_alarms: Vec<i64>,
     velocity_valid: bool,
+    guard: Option<CollisionGuard>,
+    /// Segments whose command the guard scaled down (since start).
+    pub guard_interventions: u64,
 }
 
 const MOVING: f64 = 1e-6;
@@ -147,7 +154,16 @@ impl Bridge {
             reported_ready: false,
             known_alarms: Vec::new(),
             velocity_valid: false,
+            guard: None,
+            guard_interventions: 0,
         }
+    }
+
+    /// Every segment's command passes the collision guard first (its period should be a
+    /// segment, 10 ms).
+    pub fn with_guard(mut self, guard: CollisionGuard) -> Self {
+        self.guard = Some(guard);
+        self
     }
 
     pub fn config(&self) -> &BridgeConfig {
@@ -664,6 +680,9 @@ impl Bridge {
         let mut held_soft = [false; ARM_DOF];
         let mut leave = false;
         let mut tripped_moving = false;
+        let mut guarded = None;
+        let finger = self.config.gripper.position();
+        let guard = self.guard.as_ref();
         let Motion::Streaming {
             streamer,
             t0,
@@ -683,7 +702,18 @@ impl Bridge {
         let mut made = 0;
         while (*sent as f64) * segment_time < now - *t0 + lead && made < 8 {
             let target = if alive {
-                Target::Velocity(command)
+                match guard {
+                    Some(g) => {
+                        let (safe, verdict) =
+                            g.filter(streamer.position(), streamer.velocity(), finger, &command);
+                        if verdict.scale < 1.0 {
+                            self.guard_interventions += 1;
+                            guarded = Some(verdict);
+                        }
+                        Target::Velocity(safe)
+                    }
+                    None => Target::Velocity(command),
+                }
             } else {
                 if streamer.velocity().iter().any(|v| v.abs() > 0.0) && *was_moving {
                     tripped_moving = true;
@@ -724,6 +754,23 @@ impl Bridge {
                     "no valid /joint_velocity_cmd for {:.0} ms while moving: ramping to rest",
                     timeout * 1e3
                 ),
+            );
+        }
+        if let Some(verdict) = guarded {
+            let near = verdict.limiting.map_or_else(String::new, |c| {
+                format!(
+                    ": {} would come within {:.3} m of {}",
+                    c.link, c.distance, c.object
+                )
+            });
+            self.report(
+                Severity::Warning,
+                "collision_guard",
+                format!(
+                    "collision guard scaled /joint_velocity_cmd by {:.2}{near}",
+                    verdict.scale
+                ),
+                now,
             );
         }
         if let Some(i) = (0..ARM_DOF).find(|&i| held_soft[i]) {

@@ -39,6 +39,9 @@ fn main() -> Result<()> {
     let bridge_config = params.bridge_config(&model)?;
     let joint_names = bridge_config.joint_names.clone();
     let mut bridge = Bridge::new(bridge_config);
+    if let Some(guard) = params.collision_guard(&model, &scene)? {
+        bridge = bridge.with_guard(guard);
+    }
     let socket = params.sidecar_socket.clone();
     let link = SidecarLink::listen(std::path::Path::new(&socket))?;
 

@@ -3,7 +3,8 @@
 
 use std::path::Path;
 
-use arm_cell::AssetRoot;
+use arm_cell::{AssetRoot, CollisionGuard, Scene};
+use arm_model::collision::{BodyError, ClearanceMargins};
 use arm_model::{JointLimitOverlay, RobotModel, ARM_DOF, BASE_LINK};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -11,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::bridge::BridgeConfig;
 use crate::gripper::GripperModel;
 use crate::limits::{LimitsError, MotionLimits};
+use crate::protocol::{SAMPLE_PERIOD, SEGMENT_SAMPLES};
 use crate::readiness::ReadinessRules;
 
 /// The real GBT-C5A behind sim_node's topics: velocity commands streamed as 1 ms position
@@ -45,6 +47,17 @@ pub struct AgilebotBridgeParams {
     /// Setpoints stay this far inside the joint limits (rad).
     #[schemars(range(min = 0.0, max = 0.5))]
     pub soft_limit_margin: f64,
+    /// Every segment's command passes the collision guard: scaled so that the motion it
+    /// implies (one segment, then braking at acceleration_limit) keeps the links
+    /// guard_margin, and the fingers guard_tool_margin, from the scene's table, bins and
+    /// obstacles (not its blocks: the bridge does not perceive them).
+    pub collision_guard: bool,
+    /// The clearance the guard keeps for the arm's links (m).
+    #[schemars(range(min = 0.0, max = 0.1))]
+    pub guard_margin: f64,
+    /// The clearance it keeps for the fingers (m).
+    #[schemars(range(min = 0.0, max = 0.1))]
+    pub guard_tool_margin: f64,
     /// No valid command for this long: ramp to rest (s).
     #[schemars(range(min = 0.01, max = 1.0))]
     pub command_timeout: f64,
@@ -117,6 +130,9 @@ impl AgilebotBridgeParams {
             velocity_cap_fraction: 0.1,
             acceleration_limit: 2.0,
             soft_limit_margin: 0.05,
+            collision_guard: true,
+            guard_margin: 0.005,
+            guard_tool_margin: 0.003,
             command_timeout: 0.1,
             ramp_time: 0.1,
             feedback_timeout: 0.2,
@@ -138,6 +154,23 @@ impl AgilebotBridgeParams {
             },
             joint_limits: model.arm_limit_overlay(),
         }
+    }
+
+    /// The collision guard these parameters ask for, on `model` in `scene` (None: off).
+    pub fn collision_guard(
+        &self,
+        model: &RobotModel,
+        scene: &Scene,
+    ) -> Result<Option<CollisionGuard>, BodyError> {
+        if !self.collision_guard {
+            return Ok(None);
+        }
+        let margins = ClearanceMargins {
+            arm: self.guard_margin,
+            tool: self.guard_tool_margin,
+        };
+        let segment = SEGMENT_SAMPLES as f64 * SAMPLE_PERIOD;
+        CollisionGuard::for_model(model, scene, margins, self.acceleration_limit, segment).map(Some)
     }
 
     /// The bridge's configuration for `model` (its limits already overlaid).

@@ -1,5 +1,6 @@
 //! The bridge's state machine against a scripted sidecar: handshake, the start gate,
-//! streaming, the watchdogs, alarms, soft limits and link loss, without sockets or DDS.
+//! streaming, the watchdogs, alarms, soft limits, link loss and the collision guard,
+//! without sockets or DDS.
 
 use agilebot_bridge::protocol::{
     Alarm, ControllerStatus, Feedback, FromSidecar, ToSidecar, PROTOCOL_NAME, PROTOCOL_VERSION,
@@ -71,8 +72,12 @@ struct Rig {
 
 impl Rig {
     fn new(q: [f64; ARM_DOF]) -> Rig {
+        Self::with(Bridge::new(config()), q)
+    }
+
+    fn with(b: Bridge, q: [f64; ARM_DOF]) -> Rig {
         let mut r = Rig {
-            b: Bridge::new(config()),
+            b,
             t: 0.0,
             q,
             sent: vec![],
@@ -406,4 +411,96 @@ fn the_fingers_follow_the_confirmed_output() {
     r.b.on_message(FromSidecar::Gripper { closed: true }, r.t);
     r.step(0.5);
     assert!((r.b.joint_state(r.t).unwrap().fingers - 0.019).abs() < 1e-9);
+}
+
+/// The real arm's model and the default cell, with the bridge's shipped parameters but the
+/// policy's speeds (as the stand-in launch file runs it); the guard on or off.
+fn real_cell_rig(guard: bool) -> (Rig, arm_cell::CollisionGuard) {
+    let assets = arm_cell::AssetRoot::locate().unwrap();
+    let model = arm_model::RobotModel::from_urdf_file(assets.urdf()).unwrap();
+    let scene = arm_cell::Scene::from_yaml_file(assets.default_scene()).unwrap();
+    let mut params =
+        agilebot_bridge::AgilebotBridgeParams::defaults(&assets, &assets.urdf(), &model);
+    params.velocity_cap_fraction = 1.0;
+    params.acceleration_limit = 10.0;
+    params.collision_guard = guard;
+    let mut b = Bridge::new(params.bridge_config(&model).unwrap());
+    if let Some(g) = params.collision_guard(&model, &scene).unwrap() {
+        b = b.with_guard(g);
+    }
+    params.collision_guard = true;
+    let oracle = params.collision_guard(&model, &scene).unwrap().unwrap();
+    (Rig::with(b, arm_cell::HOME), oracle)
+}
+
+/// The single-joint command that brings the arm nearest the table, bins and pillars.
+fn worst_joint_command(oracle: &arm_cell::CollisionGuard) -> [f64; ARM_DOF] {
+    let mut worst = ([0.0; ARM_DOF], f64::INFINITY);
+    for j in 0..ARM_DOF {
+        for sign in [-1.0, 1.0] {
+            let mut q = arm_cell::HOME;
+            q[j] += sign * 0.6;
+            let d = oracle.checker().clearance(&q, 0.04).unwrap().distance;
+            if d < worst.1 {
+                let mut v = [0.0; ARM_DOF];
+                v[j] = sign;
+                worst = (v, d);
+            }
+        }
+    }
+    worst.0
+}
+
+/// The least clearance over every setpoint streamed so far, by the collision model.
+fn least_clearance(r: &Rig, oracle: &arm_cell::CollisionGuard) -> f64 {
+    r.sent
+        .iter()
+        .filter_map(|m| match m {
+            ToSidecar::Segment(s) => Some(s.samples.iter().map(|p| p.position).collect::<Vec<_>>()),
+            _ => None,
+        })
+        .flatten()
+        .map(|q| {
+            oracle
+                .checker()
+                .clearance(&q, 0.04)
+                .map_or(f64::INFINITY, |c| c.distance)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn the_collision_guard_keeps_the_streamed_setpoints_off_the_cell_and_unguarded_they_hit_it() {
+    let (mut open, oracle) = real_cell_rig(false);
+    let v = worst_joint_command(&oracle);
+    open.command(v, 3.0);
+    let unguarded = least_clearance(&open, &oracle);
+    assert!(
+        unguarded <= 0.0,
+        "the test's command must reach the cell unguarded: {unguarded:.4} m"
+    );
+
+    let (mut guarded, _) = real_cell_rig(true);
+    guarded.command(v, 3.0);
+    let least = least_clearance(&guarded, &oracle);
+    assert!(
+        least >= 0.003,
+        "a setpoint came within {least:.4} m of the cell"
+    );
+    assert!(guarded.b.guard_interventions > 0);
+    let warned = guarded
+        .b
+        .drain_reports()
+        .into_iter()
+        .any(|r| r.kind == "collision_guard" && r.message.contains("would come within"));
+    assert!(warned, "the guard says what it did");
+    // Away from the cell the guard lets the command through.
+    let back: [f64; ARM_DOF] = v.map(|x| -x);
+    let before = guarded.q;
+    guarded.command(back, 0.5);
+    let moved = (0..ARM_DOF)
+        .map(|j| (guarded.q[j] - before[j]).abs())
+        .fold(0.0, f64::max);
+    assert!(moved > 0.2, "moving away is not held back: {moved:.3} rad");
+    eprintln!("unguarded least clearance {unguarded:.4} m; guarded {least:.4} m");
 }

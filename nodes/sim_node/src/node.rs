@@ -91,16 +91,12 @@ impl SimNodeParams {
         if !self.collision_guard {
             return Ok(None);
         }
-        let config = arm_cell::GuardConfig {
-            margins: arm_model::collision::ClearanceMargins {
-                arm: self.guard_margin,
-                tool: self.guard_tool_margin,
-            },
-            acceleration: [arm_model::DEFAULT_ACCELERATION_LIMIT; arm_model::ARM_DOF],
-            period: dt,
+        let margins = arm_model::collision::ClearanceMargins {
+            arm: self.guard_margin,
+            tool: self.guard_tool_margin,
         };
-        let body = arm_model::collision::ArmBody::new(model)?;
-        Ok(Some(arm_cell::CollisionGuard::new(body, scene, config)))
+        let accel = arm_model::DEFAULT_ACCELERATION_LIMIT;
+        arm_cell::CollisionGuard::for_model(model, scene, margins, accel, dt).map(Some)
     }
 }
 
