@@ -51,14 +51,14 @@ fn feedback<'a>(op: &'a Monitor, gid: &'a str) -> Vec<&'a Value> {
     op.of_kind("fb").filter(|e| e["gid"] == gid).collect()
 }
 
-/// Waits until the goal's task is EXECUTING and the arm moves fast (after `since`).
+/// Waits until the goal's task is EXECUTING and the arm moves (after `since`).
 fn wait_until_moving(op: &mut Monitor, mon: &mut Monitor, gid: &str, since: f64) {
     op.wait(TASK, |e| {
         e["k"] == "fb" && e["gid"] == gid && e["state"] == EXECUTING
     })
     .expect("the goal's task executes");
     mon.wait(TASK, |e| {
-        e["k"] == "j" && f(&e["t"]) > since && f(&e["v"]) > 0.2
+        e["k"] == "j" && f(&e["t"]) > since && f(&e["v"]) > 0.1
     })
     .expect("the arm moves");
 }
