@@ -93,6 +93,9 @@ pub struct MethodSummary {
     pub success_interval: (f64, f64),
     pub collisions: usize,
     pub drops: usize,
+    /// Control steps the collision guard scaled down, and in how many trials.
+    pub guard_interventions: u64,
+    pub guarded_trials: usize,
     /// Over the successful trials (a failed run's path says nothing about the method's
     /// paths), to the block's release.
     pub path_length: Option<Stats>,
@@ -191,6 +194,8 @@ pub fn summarise(run: &ExperimentRun, training: impl Fn(Method) -> TrainingCost)
             success_interval: wilson(successes, trials.len()),
             collisions: trials.iter().filter(|t| t.collided).count(),
             drops: trials.iter().filter(|t| t.dropped).count(),
+            guard_interventions: trials.iter().map(|t| t.guard_interventions).sum(),
+            guarded_trials: trials.iter().filter(|t| t.guard_interventions > 0).count(),
             path_length: Stats::of(&collect(&|t| t.path_length)),
             elapsed: Stats::of(&collect(&|t| t.elapsed)),
             path_ratio: Stats::of(&collect(&|t| t.path_length / bounds(t).straight_line)),
@@ -310,6 +315,17 @@ pub fn markdown(run: &ExperimentRun, report: &Report) -> String {
             t.time_ratio.0,
             TARGET_TIME_RATIO,
             mark(t.time_ratio.1)
+        );
+    }
+    for m in report
+        .summaries
+        .iter()
+        .filter(|m| m.method != Method::PureRl)
+    {
+        let _ = writeln!(
+            s,
+            "- {} behind sim_node's collision guard: {} physics steps scaled down, in {} of {} trials",
+            m.label, m.guard_interventions, m.guarded_trials, m.trials
         );
     }
     for m in &report.summaries {

@@ -88,6 +88,9 @@ pub struct TrialResult {
     pub collided: bool,
     pub dropped: bool,
     pub refused_commands: u64,
+    /// Physics steps whose command sim_node's collision guard scaled down (the methods
+    /// that run on the graph; pure RL runs without it).
+    pub guard_interventions: u64,
     /// Time spent in each plan step (s), in plan order.
     pub step_durations: Vec<f64>,
 }
@@ -254,6 +257,7 @@ fn judge(
         collided: m.collision.is_some(),
         dropped,
         refused_commands: total.refused_commands,
+        guard_interventions: total.guard_interventions,
         step_durations: total
             .step_starts
             .iter()
@@ -330,6 +334,7 @@ fn run_pure_rl(
         collided,
         dropped,
         refused_commands: 0,
+        guard_interventions: 0,
         step_durations: Vec::new(),
     }
 }
@@ -374,6 +379,15 @@ pub fn run(
         None
     };
     let pure_llm = PureLlm::new(&model);
+    // sim_node's own guard settings, as the graph runs the methods that go through it.
+    let sim_params = sim_node::SimNodeParams::defaults(
+        &arm_cell::AssetRoot::locate().map_err(|e| ExperimentError::Load {
+            path: config.urdf.clone(),
+            message: e.to_string(),
+        })?,
+        &config.urdf,
+        &model,
+    );
     let pure_rl = if config.methods.contains(&Method::PureRl) {
         Some(load_policy(&config.pick_place_policy)?)
     } else {
@@ -421,6 +435,13 @@ pub fn run(
             } else {
                 let mut trial = Trial::new(&urdf_xml, &model, &scenario)
                     .map_err(|e| world_error(e.to_string()))?;
+                let dt = PhysicsConfig::default().dt;
+                if let Some(guard) = sim_params
+                    .collision_guard(&model, &scenario.scene, dt)
+                    .map_err(|e| world_error(e.to_string()))?
+                {
+                    trial.set_guard(guard);
+                }
                 let outcome = match method {
                     Method::PureLlm => pure_llm.run(&mut trial, &plan, config.time_limit),
                     _ => fusion

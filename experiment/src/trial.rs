@@ -2,6 +2,7 @@
 //! [`SimExecutor`]: command checks, clamping, watchdog, rapier physics) without DDS,
 //! stepped at the control rate, with the measurements every method is judged by.
 
+use arm_cell::CollisionGuard;
 use arm_cell::CommandError;
 use arm_model::{JointVector, RobotModel, ARM_DOF};
 use nalgebra::Point3;
@@ -37,6 +38,8 @@ pub struct Measurements {
     pub refused_commands: u64,
     /// When each plan step began (s), for where the time goes.
     pub step_starts: Vec<f64>,
+    /// Physics steps whose command the collision guard scaled down.
+    pub guard_interventions: u64,
 }
 
 pub struct Trial {
@@ -85,6 +88,11 @@ impl Trial {
             start,
             measurements: Measurements::default(),
         }
+    }
+
+    /// sim_node's collision guard on every command, as the graph runs the methods.
+    pub fn set_guard(&mut self, guard: CollisionGuard) {
+        self.executor.set_guard(guard);
     }
 
     pub fn world(&self) -> &SimWorld {
@@ -142,6 +150,7 @@ impl Trial {
     pub fn advance(&mut self) {
         for _ in 0..self.physics_steps {
             self.executor.step();
+            self.measurements.guard_interventions = self.executor.guard_interventions;
             if self.measurements.collision.is_none() {
                 let w = self.executor.world();
                 if let Some(c) = w.arm_collisions().into_iter().find(|c| {

@@ -30,6 +30,13 @@ fn three_scenes_three_methods_write_table_json_and_figures() {
     ] {
         assert!(table.contains(row), "table.md has no {row} row:\n{table}");
     }
+    for method in ["Pure LLM", "LLM-RL fusion"] {
+        let line = format!("- {method} behind sim_node's collision guard: ");
+        assert!(
+            table.contains(&line),
+            "table.md does not say what the guard did:\n{table}"
+        );
+    }
     for png in ["methods.png", "training.png"] {
         let bytes = std::fs::read(out.join(png)).unwrap();
         assert!(
@@ -64,6 +71,7 @@ fn three_scenes_three_methods_write_table_json_and_figures() {
                 "time {time} below its bound {optimal}: {t}"
             );
             assert_eq!(t["refused_commands"].as_u64(), Some(0), "{t}");
+            assert!(t["guard_interventions"].as_u64().is_some(), "{t}");
         }
         if !t["success"].as_bool().unwrap() {
             assert!(

@@ -72,9 +72,13 @@ impl SimExecutor {
 
     /// Every command passes the collision guard before it reaches the arm.
     pub fn with_guard(mut self, guard: CollisionGuard) -> Self {
+        self.set_guard(guard);
+        self
+    }
+
+    pub fn set_guard(&mut self, guard: CollisionGuard) {
         self.guard = Some(guard);
         self.update_held();
-        self
     }
 
     pub fn guard(&self) -> Option<&CollisionGuard> {
