@@ -267,6 +267,10 @@ fn with_approval_nothing_moves_until_the_plan_is_approved_and_the_plan_run_is_th
         plan["subgoals"], review["subgoals"],
         "executed exactly as shown"
     );
+    op.wait(Duration::from_secs(10), |e| {
+        e["k"] == "review" && e["id"] == task.as_str() && e["subgoals"] == json!([])
+    })
+    .expect("once approved, /plan_review shows no plan for review");
     let r = result_of(&mut op, &gid, TASK);
     assert_eq!(r["status"], GOAL_SUCCEEDED, "{r}");
 

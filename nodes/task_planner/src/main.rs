@@ -186,6 +186,8 @@ fn main() -> Result<()> {
     // The scene when each goal was accepted, to tell which block its task moved.
     let mut start_scenes: BTreeMap<GoalUuid, Option<Scene>> = BTreeMap::new();
     let mut latest_scene: Option<Scene> = None;
+    // The task whose plan /plan_review shows.
+    let mut reviewing: Option<String> = None;
     let now_ns = || node.node.time_now().to_nanos();
     let shutdown = node.shutdown();
     let changes = node.parameter_changes();
@@ -395,7 +397,20 @@ fn main() -> Result<()> {
                     if let Err(e) = review_pub.publish(plan.clone()) {
                         tracing::warn!("/plan_review: {e:?}");
                     }
+                    reviewing = Some(task_id.clone());
                 }
+            }
+        }
+        // A review that ended (approved, rejected, cancelled, timed out) leaves an empty plan
+        // of its task on the latched topic, so nobody reviews a plan that is gone.
+        if let Some(task_id) = reviewing.take_if(|id| life.under_review() != Some(id.as_str())) {
+            let ended = apm::SubgoalArray {
+                header: header(&node, "base_link"),
+                task_id,
+                ..Default::default()
+            };
+            if let Err(e) = review_pub.publish(ended) {
+                tracing::warn!("/plan_review: {e:?}");
             }
         }
         publish(out);
