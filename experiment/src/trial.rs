@@ -150,7 +150,6 @@ impl Trial {
     pub fn advance(&mut self) {
         for _ in 0..self.physics_steps {
             self.executor.step();
-            self.measurements.guard_interventions = self.executor.guard_interventions;
             if self.measurements.collision.is_none() {
                 let w = self.executor.world();
                 if let Some(c) = w.arm_collisions().into_iter().find(|c| {
@@ -166,6 +165,7 @@ impl Trial {
             }
         }
         self.executor.drain_events();
+        self.measurements.guard_interventions = self.executor.guard_interventions;
         let tcp = Point3::from(self.executor.world().tcp_pose().translation.vector);
         self.measurements.path_length += (tcp - self.last_tcp).norm();
         self.last_tcp = tcp;

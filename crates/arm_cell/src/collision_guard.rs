@@ -3,9 +3,8 @@
 //! the arm follows it, and its motion can be foreseen), and before it is applied the
 //! motion it implies — one period, then braking to rest at that limit — is swept through
 //! the collision model; the command is scaled down until that motion keeps every link its
-//! margin from the
-//! cell's solids (the table, bins, obstacles; blocks are what the gripper handles, and are
-//! left out, but a held block is checked like a link). The drivers (sim_node, the real-arm
+//! margin from the cell's solids (the table, bins, obstacles; blocks are what the gripper
+//! handles, and are left out, but a held block is checked like a link). The drivers (sim_node, the real-arm
 //! bridge) run it on every command; it is sans-IO, with the state passed in.
 //!
 //! An arm already within its margin (a plan that went wrong, a person who moved a bin) may
@@ -39,6 +38,22 @@ pub struct GuardVerdict {
     pub scale: f64,
     /// When scaled: the pair that would have come too close at the next larger scale.
     pub limiting: Option<Clearance>,
+}
+
+/// "scaled /joint_velocity_cmd by 0.25: link4 would come within 0.004 m of pillar_1", as
+/// the drivers log it.
+impl std::fmt::Display for GuardVerdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "scaled /joint_velocity_cmd by {:.2}", self.scale)?;
+        if let Some(c) = &self.limiting {
+            write!(
+                f,
+                ": {} would come within {:.3} m of {}",
+                c.link, c.distance, c.object
+            )?;
+        }
+        Ok(())
+    }
 }
 
 pub struct CollisionGuard {
@@ -177,7 +192,8 @@ impl CollisionGuard {
 
     /// The command that follows `v` from `qdot` at the acceleration limit, and the motion
     /// it implies: one period at it, then braking to rest at that limit; where the period
-    /// ends and where the arm comes to rest. (An arm that brakes harder stops sooner: the prediction is conservative.)
+    /// ends and where the arm comes to rest. (An arm that brakes harder stops sooner: the
+    /// prediction is conservative.)
     fn predicted_motion_is_clear(
         &self,
         q: &JointVector,

@@ -757,21 +757,8 @@ impl Bridge {
             );
         }
         if let Some(verdict) = guarded {
-            let near = verdict.limiting.map_or_else(String::new, |c| {
-                format!(
-                    ": {} would come within {:.3} m of {}",
-                    c.link, c.distance, c.object
-                )
-            });
-            self.report(
-                Severity::Warning,
-                "collision_guard",
-                format!(
-                    "collision guard scaled /joint_velocity_cmd by {:.2}{near}",
-                    verdict.scale
-                ),
-                now,
-            );
+            let message = format!("collision guard {verdict}");
+            self.report(Severity::Warning, "collision_guard", message, now);
         }
         if let Some(i) = (0..ARM_DOF).find(|&i| held_soft[i]) {
             let name = self.config.joint_names[i].clone();

@@ -158,13 +158,7 @@ fn log_event(event: &ExecutorEvent) {
             verdict,
             suppressed,
         } => {
-            let near = verdict.limiting.as_ref().map_or_else(String::new, |c| {
-                format!(": {} {:.3} m from {}", c.link, c.distance, c.object)
-            });
-            tracing::warn!(
-                "collision guard scaled /joint_velocity_cmd by {:.2}{near} ({suppressed} similar not shown)",
-                verdict.scale
-            )
+            tracing::warn!("collision guard {verdict} ({suppressed} similar not shown)")
         }
     }
 }
