@@ -126,3 +126,80 @@ fn late_subscribers_get_the_scene_and_the_robot_description() {
         "/clock must advance: {clock:?}"
     );
 }
+
+#[test]
+fn setting_the_scene_file_resets_the_cell_and_a_bad_one_or_one_while_moving_changes_nothing() {
+    let d = domain(121);
+    let _sim = start_sim(d, &[]);
+    let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
+    let ids = |r: &Value| {
+        let mut ids: Vec<String> = r["objects"].as_object().unwrap().keys().cloned().collect();
+        ids.sort();
+        ids
+    };
+    let joints =
+        |r: &Value| -> Vec<f64> { r["joints"].as_array().unwrap().iter().map(f).collect() };
+
+    let missing = "/nonexistent/scene.yaml";
+    let bad = run_rclpy(SCRIPT, &["set-scene", "--file", missing], d, T);
+    assert!(bad.get("error").is_none(), "{bad}");
+    assert_eq!(bad["successful"], false, "{bad}");
+    let reason = bad["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("scene_file") && reason.contains(missing),
+        "{reason}"
+    );
+    let default_ids = ids(&bad);
+    assert!(
+        default_ids.contains(&"green_bin".to_string()),
+        "{default_ids:?}"
+    );
+    let home = joints(&bad);
+
+    let other = assets.join("two_blocks_obstacle.yaml");
+    let other = other.to_str().unwrap();
+    let moving = run_rclpy(
+        SCRIPT,
+        &["set-scene", "--file", other, "--while-moving"],
+        d,
+        T,
+    );
+    assert_eq!(moving["successful"], false, "{moving}");
+    assert!(
+        moving["reason"].as_str().unwrap().contains("moving"),
+        "{moving}"
+    );
+    assert_eq!(ids(&moving), default_ids, "a refused change kept the scene");
+    assert!(
+        (joints(&moving)[0] - home[0]).abs() > 0.1,
+        "the arm was driven: {moving}"
+    );
+
+    let reset = run_rclpy(SCRIPT, &["set-scene", "--file", other], d, T);
+    assert_eq!(reset["successful"], true, "{reset}");
+    let want: Vec<String> = [
+        "blue_bin",
+        "blue_block",
+        "pillar",
+        "red_bin",
+        "red_block",
+        "table",
+    ]
+    .map(String::from)
+    .to_vec();
+    assert_eq!(ids(&reset), want, "{reset}");
+    for (q, h) in joints(&reset).iter().zip(&home) {
+        assert!(
+            (q - h).abs() < 1e-3,
+            "the arm is back at its initial positions: {reset}"
+        );
+    }
+    assert_eq!(
+        reset["clock_monotonic"], true,
+        "/clock never goes back: {reset}"
+    );
+    assert!(
+        f(&reset["clock_after"]) > f(&reset["clock_before"]),
+        "{reset}"
+    );
+}

@@ -117,12 +117,49 @@ pub struct SoakTask {
     pub path_length: f64,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct ProcessMemory {
     pub node: String,
     /// VmRSS after the first task and after the last (kB).
     pub rss_start_kb: u64,
     pub rss_end_kb: u64,
+    /// The last minus the first (kB): what the soak's limit applies to.
+    pub growth_kb: i64,
+    /// Least-squares trend over every task's sample (kB per 100 tasks): a leak shows as a
+    /// steady slope, allocator noise as steps around a flat line.
+    pub trend_kb_per_100_tasks: f64,
+    /// VmRSS after each task (kB).
+    pub samples_kb: Vec<u64>,
+}
+
+impl ProcessMemory {
+    /// The record of `node` from its VmRSS after each task (kB); None before any task.
+    pub fn from_samples(node: &str, samples_kb: Vec<u64>) -> Option<Self> {
+        let (&first, &last) = (samples_kb.first()?, samples_kb.last()?);
+        let n = samples_kb.len() as f64;
+        let mean_x = (n - 1.0) / 2.0;
+        let mean_y = samples_kb.iter().map(|&y| y as f64).sum::<f64>() / n;
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for (x, &y) in samples_kb.iter().enumerate() {
+            let dx = x as f64 - mean_x;
+            sxy += dx * (y as f64 - mean_y);
+            sxx += dx * dx;
+        }
+        let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+        Some(ProcessMemory {
+            node: node.to_string(),
+            rss_start_kb: first,
+            rss_end_kb: last,
+            growth_kb: last as i64 - first as i64,
+            trend_kb_per_100_tasks: 100.0 * slope,
+            samples_kb,
+        })
+    }
+
+    /// Whether it grew by more than `limit_kb` from the first task to the last.
+    pub fn over(&self, limit_kb: u64) -> bool {
+        self.growth_kb > limit_kb as i64
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -135,6 +172,10 @@ pub struct SoakReport {
     pub unsafe_examples: Vec<String>,
     pub commands_seen: usize,
     pub memory: Vec<ProcessMemory>,
+    /// The growth each long-lived node may have (kB); a node past it fails the soak.
+    pub memory_limit_kb: u64,
+    /// sim_node kept with a scene reset between tasks ("reset") or restarted per task.
+    pub scene_change: String,
     pub planning_latency_s: Percentiles,
     pub task_duration_s: Percentiles,
     /// Gaps between consecutive /joint_velocity_cmd while a task executes (ms).
@@ -192,6 +233,28 @@ mod tests {
         );
         assert_eq!(bin_holding("green_block", objects), None);
         assert_eq!(bin_holding("no_block", objects), None);
+    }
+
+    #[test]
+    fn memory_growth_is_last_minus_first_and_the_trend_a_least_squares_slope() {
+        assert_eq!(ProcessMemory::from_samples("n", vec![]), None);
+        let flat = ProcessMemory::from_samples("n", vec![100, 120, 100, 120, 100]).unwrap();
+        assert_eq!(flat.growth_kb, 0);
+        assert!(flat.trend_kb_per_100_tasks.abs() < 1e-9, "{flat:?}");
+        assert!(!flat.over(0));
+        // 10 kB per task: 1000 kB per 100 tasks, 40 kB over the five.
+        let leak = ProcessMemory::from_samples("n", vec![0, 10, 20, 30, 40]).unwrap();
+        assert_eq!(
+            (leak.rss_start_kb, leak.rss_end_kb, leak.growth_kb),
+            (0, 40, 40)
+        );
+        assert!(
+            (leak.trend_kb_per_100_tasks - 1000.0).abs() < 1e-9,
+            "{leak:?}"
+        );
+        assert!(leak.over(39) && !leak.over(40));
+        let one = ProcessMemory::from_samples("n", vec![7]).unwrap();
+        assert_eq!((one.growth_kb, one.trend_kb_per_100_tasks), (0, 0.0));
     }
 
     #[test]

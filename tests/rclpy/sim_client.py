@@ -168,6 +168,57 @@ def cmd_latched(node, a):
     return 0
 
 
+def cmd_set_scene(node, a):
+    """Sets sim_node's scene_file as `ros2 param set` does (optionally while driving
+    joint1), then reports the answer, the scene, /clock and the arm's joints after it."""
+    from arm_planner_msgs.msg import Scene
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rosgraph_msgs.msg import Clock
+    from rclpy.qos import qos_profile_sensor_data
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    c = Client(node)
+    scenes, clock = [], []
+    node.create_subscription(Scene, "/scene", scenes.append, latched)
+    node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9),
+                             qos_profile_sensor_data)
+    srv = node.create_client(SetParameters, "/sim_node/set_parameters")
+    if not c.wait_ready(a.timeout) or not srv.wait_for_service(timeout_sec=a.timeout):
+        out({"error": "sim_node not ready"})
+        return 2
+    c.spin_for(0.5)
+    clock_before = clock[-1]
+    req = SetParameters.Request(parameters=[Parameter(
+        name="scene_file",
+        value=ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=a.file))])
+    if a.while_moving:
+        c.drive([0.3, 0, 0, 0, 0, 0], 0.5)
+    future = srv.call_async(req)
+    end = time.monotonic() + a.timeout
+    while not future.done() and time.monotonic() < end:
+        if a.while_moving:
+            c.drive([0.3, 0, 0, 0, 0, 0], 0.02)
+        else:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    if not future.done():
+        out({"error": "no answer from /sim_node/set_parameters"})
+        return 2
+    result = future.result().results[0]
+    c.spin_for(1.0)
+    scene = scenes[-1]
+    out({
+        "successful": result.successful,
+        "reason": result.reason,
+        "objects": {o.id: [o.pose.position.x, o.pose.position.y, o.pose.position.z] for o in scene.objects},
+        "clock_before": clock_before,
+        "clock_after": clock[-1],
+        "clock_monotonic": all(b > a_ for a_, b in zip(clock, clock[1:])),
+        "joints": [c.latest()[n][0] for n in ARM],
+    })
+    return 0
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--timeout", type=float, default=20.0)
@@ -178,6 +229,9 @@ def main():
     s.add_argument("--seconds", type=float, default=1.0)
     sub.add_parser("bad-commands")
     sub.add_parser("latched")
+    s = sub.add_parser("set-scene")
+    s.add_argument("--file", required=True)
+    s.add_argument("--while-moving", action="store_true")
     a = p.parse_args()
     rclpy.init()
     node = Node("sim_client_" + a.cmd.replace("-", "_"))

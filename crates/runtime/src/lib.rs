@@ -9,8 +9,10 @@ pub mod context;
 pub mod dds_health;
 pub mod help;
 pub mod logging;
+pub mod memory;
 pub mod names;
 pub mod node;
+pub mod parameter_client;
 pub mod parameter_services;
 pub mod parameters;
 pub mod qos;
@@ -25,6 +27,7 @@ pub use context::{
 };
 pub use names::NameResolver;
 pub use node::{header, NodeConfig, NodeError, RosNode};
+pub use parameter_client::{ParameterClient, ParameterClientError};
 pub use parameter_services::ParameterChange;
 pub use parameters::{
     FromParam, NodeParameters, ParamError, ParamSpec, ParamType, ParamValue, ParameterSet,

@@ -79,10 +79,29 @@ impl NodeConfig {
         defaults: &T,
         args: RosArgs,
     ) -> Result<Self, NodeError> {
+        Self::typed_checked(default_name, defaults, args, |_: &T| Ok(()))
+    }
+
+    /// As [`NodeConfig::typed`], and every set of values (at start-up and each live
+    /// change) must also pass the node's own `check` (a file that must parse, a change
+    /// refused while the arm moves); a refused live change is undone and its reason is
+    /// what `ros2 param set` prints.
+    pub fn typed_checked<T: NodeParameters>(
+        default_name: &str,
+        defaults: &T,
+        args: RosArgs,
+        check: impl Fn(&T) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Result<Self, NodeError> {
         let specs = parameters::declarations(defaults)?;
         let (name, namespace) = Self::name_of(default_name, &args)?;
         exit_with_usage_if_asked(&name, &parameters::description::<T>(), &args, &specs);
-        let check: SetCheck = Arc::new(|set: &ParameterSet| parameters::read::<T>(set).map(|_| ()));
+        let check: SetCheck = Arc::new(move |set: &ParameterSet| {
+            let typed = parameters::read::<T>(set)?;
+            check(&typed).map_err(|reason| ParamError::Invalid {
+                origin: "parameters".into(),
+                reason,
+            })
+        });
         let mut params = ParameterSet::declare(specs)?.checked_by(check);
         apply_overrides(&mut params, &fully_qualified(&namespace, &name), &args)?;
         Ok(NodeConfig {
@@ -225,7 +244,18 @@ impl RosNode {
         args: RosArgs,
         defaults: &T,
     ) -> Result<(Self, T), NodeError> {
-        let config = NodeConfig::typed(default_name, defaults, args)?;
+        Self::with_checked_parameters(default_name, args, defaults, |_: &T| Ok(()))
+    }
+
+    /// As [`RosNode::with_parameters`], with the node's own check of every set of values
+    /// ([`NodeConfig::typed_checked`]).
+    pub fn with_checked_parameters<T: NodeParameters>(
+        default_name: &str,
+        args: RosArgs,
+        defaults: &T,
+        check: impl Fn(&T) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Result<(Self, T), NodeError> {
+        let config = NodeConfig::typed_checked(default_name, defaults, args, check)?;
         let params = config.parameters()?;
         Ok((Self::start(config)?, params))
     }

@@ -1,12 +1,15 @@
 //! `soak`: many consecutive pick-and-place tasks on the running graph (sim_node, rl_planner,
 //! task_planner with the offline planner, as separate processes over DDS), each on a new
-//! random scene (sim_node restarted with it) with its instruction in English or Chinese.
-//! Watches every /joint_velocity_cmd on the wire for unsafe commands and reports success,
-//! memory of the long-lived nodes at start and end, and latency percentiles.
+//! random scene with its instruction in English or Chinese: one sim_node reset to each
+//! scene through its `scene_file` parameter (`--scene-change reset`), or a new sim_node
+//! per scene (`restart`). Watches every /joint_velocity_cmd on the wire for unsafe
+//! commands and reports success, the memory of every long-lived node after each task, and
+//! latency percentiles.
 //!
-//!   ROS_DOMAIN_ID=42 cargo run -p arm_planner_experiment --bin soak -- --tasks 200 --out runs/soak
+//!   ROS_DOMAIN_ID=42 target/debug/soak --tasks 200 --out runs/soak
 //!
-//! Exit code 0 when no unsafe command was seen, 1 otherwise (2 on a set-up error).
+//! Exit code 0 when no unsafe command was seen and no long-lived node grew past
+//! `--memory-limit-mb`, 1 otherwise (2 on a set-up error).
 
 use arm_planner_msgs::convert::{stamp_secs, task_state_name};
 use std::fs::File;
@@ -40,6 +43,30 @@ struct Args {
     /// Longest one task may take, instruction to end (s).
     #[arg(long, default_value_t = 120.0)]
     task_timeout: f64,
+    /// How sim_node changes scenes between tasks.
+    #[arg(long, value_enum, default_value_t = SceneChange::Reset)]
+    scene_change: SceneChange,
+    /// The most a long-lived node's memory (VmRSS) may grow from the first task to the
+    /// last (MB); past it the soak fails.
+    #[arg(long, default_value_t = 5.0)]
+    memory_limit_mb: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum SceneChange {
+    /// One sim_node for the whole soak, set to each scene through its parameter.
+    Reset,
+    /// A new sim_node process for each scene.
+    Restart,
+}
+
+impl SceneChange {
+    fn name(self) -> &'static str {
+        match self {
+            SceneChange::Reset => "reset",
+            SceneChange::Restart => "restart",
+        }
+    }
 }
 
 /// The parameter files the nodes start with: the repository's params/, beside its assets.
@@ -229,6 +256,7 @@ fn run() -> Result<bool> {
     let scene = node.subscription::<apm::Scene>("scene", qos::scene())?;
     let commands = node.subscription::<apm::JointVelocity>("joint_velocity_cmd", qos::command())?;
     let instruction = node.publisher::<std_msgs::String>("instruction", qos::instruction())?;
+    let sim_params = node.parameter_client("/sim_node")?;
     node.spawn_background()?;
     let mut w = Watch {
         node,
@@ -263,21 +291,41 @@ fn run() -> Result<bool> {
     let started = Instant::now();
     let mut tasks: Vec<SoakTask> = Vec::new();
     let mut rejected: Vec<Rejection> = Vec::new();
-    let mut memory_start: Vec<(String, u64)> = Vec::new();
+    // VmRSS after each task of every long-lived node (sim_node too when it is kept).
+    let mut memory_kb: Vec<(&str, Vec<u64>)> =
+        vec![("rl_planner", vec![]), ("task_planner", vec![])];
+    if args.scene_change == SceneChange::Reset {
+        memory_kb.push(("sim_node", vec![]));
+    }
 
     for index in 0..args.tasks {
         let (scenario, _, _) = prepare(index, &config, &model, &checker, &mut rejected)?;
         let scene_file = args.out.join(format!("scenes/{index:03}.yaml"));
         std::fs::write(&scene_file, scenario.scene_yaml())?;
-        if let Some(mut old) = sim.take() {
-            old.stop();
-        }
         w.latest_scene = None;
-        sim = Some(NodeProcess::start(
-            "sim_node",
-            &["-p".into(), format!("scene_file:={}", scene_file.display())],
-            &logs.join("sim_node.log"),
-        )?);
+        match (&sim, args.scene_change) {
+            (Some(_), SceneChange::Reset) => {
+                let path = std::fs::canonicalize(&scene_file)?;
+                w.node
+                    .set_remote_parameter(
+                        &sim_params,
+                        "scene_file",
+                        path.display().to_string().into(),
+                        Duration::from_secs(10),
+                    )
+                    .with_context(|| format!("task {index}: resetting sim_node's scene"))?;
+            }
+            _ => {
+                if let Some(mut old) = sim.take() {
+                    old.stop();
+                }
+                sim = Some(NodeProcess::start(
+                    "sim_node",
+                    &["-p".into(), format!("scene_file:={}", scene_file.display())],
+                    &logs.join("sim_node.log"),
+                )?);
+            }
+        }
         // The new scene on the wire (task_planner plans against the latest /scene).
         let want = scenario.object(&scenario.block).position;
         let deadline = Instant::now() + Duration::from_secs(30);
@@ -406,22 +454,20 @@ fn run() -> Result<bool> {
             duration,
             path_length,
         });
-        if index == 0 {
-            memory_start = vec![
-                ("rl_planner".into(), rss_kb(rl.pid())),
-                ("task_planner".into(), rss_kb(tp.pid())),
-            ];
+        for (node, samples) in &mut memory_kb {
+            let pid = match *node {
+                "rl_planner" => rl.pid(),
+                "task_planner" => tp.pid(),
+                _ => sim.as_ref().map_or(0, NodeProcess::pid),
+            };
+            samples.push(rss_kb(pid));
         }
     }
-    let memory: Vec<ProcessMemory> = memory_start
+    let memory: Vec<ProcessMemory> = memory_kb
         .into_iter()
-        .zip([rss_kb(rl.pid()), rss_kb(tp.pid())])
-        .map(|((node, rss_start_kb), rss_end_kb)| ProcessMemory {
-            node,
-            rss_start_kb,
-            rss_end_kb,
-        })
+        .filter_map(|(node, samples)| ProcessMemory::from_samples(node, samples))
         .collect();
+    let memory_limit_kb = (args.memory_limit_mb * 1024.0).round() as u64;
     let succeeded = tasks.iter().filter(|t| t.success).count();
     let planning: Vec<f64> = tasks.iter().filter_map(|t| t.planning_latency).collect();
     let durations: Vec<f64> = tasks.iter().map(|t| t.duration).collect();
@@ -433,6 +479,8 @@ fn run() -> Result<bool> {
         unsafe_examples: w.unsafe_examples.clone(),
         commands_seen: w.commands_seen,
         memory,
+        memory_limit_kb,
+        scene_change: args.scene_change.name().into(),
         planning_latency_s: percentiles(&planning),
         task_duration_s: percentiles(&durations),
         command_interval_ms: percentiles(&w.intervals_ms),
@@ -464,13 +512,25 @@ fn run() -> Result<bool> {
     );
     for m in &report.memory {
         println!(
-            "  {} RSS {} kB after the first task, {} kB after the last ({:+} kB)",
+            "  {} RSS {} kB after the first task, {} kB after the last ({:+} kB; trend {:+.0} kB per 100 tasks){}",
             m.node,
             m.rss_start_kb,
             m.rss_end_kb,
-            m.rss_end_kb as i64 - m.rss_start_kb as i64
+            m.growth_kb,
+            m.trend_kb_per_100_tasks,
+            if m.over(memory_limit_kb) {
+                format!(" — over the limit of {memory_limit_kb} kB")
+            } else {
+                String::new()
+            }
         );
     }
+    let over: Vec<&str> = report
+        .memory
+        .iter()
+        .filter(|m| m.over(memory_limit_kb))
+        .map(|m| m.node.as_str())
+        .collect();
     let p = |name: &str, x: &arm_planner_experiment::soak::Percentiles, unit: &str| {
         println!(
             "  {name}: p50 {:.3} p90 {:.3} p99 {:.3} max {:.3} {unit} (n = {})",
@@ -487,9 +547,15 @@ fn run() -> Result<bool> {
         serde_json::json!({
             "tasks_run": report.tasks_run, "succeeded": report.succeeded,
             "unsafe_commands": report.unsafe_commands, "commands_seen": report.commands_seen,
-            "memory": report.memory, "planning_latency_s": report.planning_latency_s,
+            "memory": report.memory.iter().map(|m| serde_json::json!({
+                "node": m.node, "rss_start_kb": m.rss_start_kb, "rss_end_kb": m.rss_end_kb,
+                "growth_kb": m.growth_kb, "trend_kb_per_100_tasks": m.trend_kb_per_100_tasks,
+            })).collect::<Vec<_>>(),
+            "memory_limit_kb": memory_limit_kb, "nodes_over_memory_limit": over,
+            "scene_change": report.scene_change,
+            "planning_latency_s": report.planning_latency_s,
             "command_interval_ms": report.command_interval_ms,
         })
     );
-    Ok(report.unsafe_commands == 0)
+    Ok(report.unsafe_commands == 0 && over.is_empty())
 }

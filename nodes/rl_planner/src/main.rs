@@ -91,8 +91,10 @@ fn main() -> Result<()> {
                 tracing::warn!("/joint_velocity_cmd: {e:?}");
             }
         }
+        let mut ended = false;
         for event in &tick.events {
             let msg = status_message(node.now(), event);
+            ended |= msg.state >= apm::TaskStatus::SUCCEEDED;
             // A repeat says nothing new: at info it filled the logs (and /rosout's writer
             // history, which nobody may be reading) twice a second.
             match msg.state {
@@ -105,6 +107,10 @@ fn main() -> Result<()> {
             }
         }
         exec.published(&tick, clock());
+        if ended {
+            // The arm is at rest and the next task has not started.
+            arm_planner_runtime::memory::release_free_memory();
+        }
     };
 
     let mut next = Instant::now();

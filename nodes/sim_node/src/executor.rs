@@ -223,6 +223,11 @@ impl SimExecutor {
         self.world.time()
     }
 
+    /// Whether a command is driving the arm: a non-zero one within the watchdog timeout.
+    pub fn is_commanded(&self) -> bool {
+        self.command.velocity.iter().any(|v| *v != 0.0) && self.watchdog.is_fed(self.time())
+    }
+
     pub fn gripper_state(&self) -> GripperState {
         self.world.gripper_state()
     }

@@ -5,6 +5,8 @@
 //! [`sim_node::node`]); this wires it to the topics.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
@@ -25,32 +27,31 @@ fn main() -> Result<()> {
         .unwrap_or_else(|| assets.urdf());
     let model = RobotModel::from_urdf_file(&urdf)?;
     let defaults = SimNodeParams::defaults(&assets, &urdf, &model);
-    let (mut node, params) = RosNode::with_parameters("sim_node", args, &defaults)?;
+    // What the parameter check needs of the running simulation.
+    let loaded_scene = Arc::new(Mutex::new(String::new()));
+    let moving = Arc::new(AtomicBool::new(false));
+    let (mut node, params) = RosNode::with_checked_parameters("sim_node", args, &defaults, {
+        let (loaded_scene, moving) = (loaded_scene.clone(), moving.clone());
+        move |p: &SimNodeParams| {
+            p.check(
+                &loaded_scene.lock().unwrap(),
+                moving.load(Ordering::Relaxed),
+            )
+        }
+    })?;
 
     let urdf_xml = std::fs::read_to_string(&params.urdf_file)
         .with_context(|| format!("reading URDF {}", params.urdf_file))?;
     let mut model = model;
     model.apply_limit_overlay(&params.joint_limits)?;
-    let scene = Scene::from_yaml_file(&params.scene_file)?;
-    let physics = PhysicsConfig {
-        dt: params.physics_step,
-        initial_q: params.initial_positions,
-        ..PhysicsConfig::default()
-    };
-    let dt = physics.dt;
-    let world = SimWorld::new(&urdf_xml, &params.urdf_file, &model, &scene, physics)
-        .context("building the physics world")?;
-    let joint_names: [String; arm_model::ARM_DOF] =
-        std::array::from_fn(|i| model.arm_joint(i).name.clone());
+    let mut exec = simulation(&params, &urdf_xml, &model)?;
+    *loaded_scene.lock().unwrap() = params.scene_file.clone();
+    let dt = params.physics_step;
     let finger_names: Vec<String> = model
         .gripper_joints()
         .iter()
         .map(|j| j.name.clone())
         .collect();
-    let mut exec = SimExecutor::new(world, joint_names, params.watchdog_timeout);
-    if let Some(guard) = params.collision_guard(&model, &scene, dt)? {
-        exec = exec.with_guard(guard);
-    }
 
     let cmd_sub = node.subscription::<apm::JointVelocity>("joint_velocity_cmd", qos::command())?;
     let grip_sub = node.subscription::<apm::GripperCommand>("gripper_cmd", qos::command())?;
@@ -62,7 +63,9 @@ fn main() -> Result<()> {
     let clock_pub = node.publisher::<rosgraph_msgs::Clock>("/clock", qos::clock())?;
     node.spawn_background()?;
     description_pub
-        .publish(std_msgs::String { data: urdf_xml })
+        .publish(std_msgs::String {
+            data: urdf_xml.clone(),
+        })
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
 
     let shutdown = node.shutdown();
@@ -81,10 +84,38 @@ fn main() -> Result<()> {
         }
     );
 
+    // Simulated time of the scenes before the current one: /clock never goes back.
+    let mut time_offset = 0.0;
     while !shutdown.requested() {
-        if changes.try_recv().is_ok() {
-            while changes.try_recv().is_ok() {}
-            exec.set_watchdog_timeout(node.parameters::<SimNodeParams>()?.watchdog_timeout);
+        let (mut changed, mut scene_set) = (false, false);
+        while let Ok(change) = changes.try_recv() {
+            changed = true;
+            scene_set |= change.name == "scene_file";
+        }
+        let mut scene_reset = false;
+        if changed {
+            let current = node.parameters::<SimNodeParams>()?;
+            exec.set_watchdog_timeout(current.watchdog_timeout);
+            if scene_set && exec.is_commanded() {
+                // The check refused a new file; this is the same one set again.
+                tracing::warn!("scene_file set while the arm moves: the scene stays as it is");
+            } else if scene_set {
+                match simulation(&current, &urdf_xml, &model) {
+                    Ok(fresh) => {
+                        time_offset += exec.time();
+                        exec = fresh;
+                        // The old world's memory, back to the OS (a soak resets hundreds).
+                        arm_planner_runtime::memory::release_free_memory();
+                        scene_reset = true;
+                        *loaded_scene.lock().unwrap() = current.scene_file.clone();
+                        tracing::info!("scene reset to {}", current.scene_file);
+                    }
+                    Err(e) => tracing::error!(
+                        "scene_file {}: {e:#}; the scene stays as it is",
+                        current.scene_file
+                    ),
+                }
+            }
         }
         while let Ok(Some((msg, _))) = cmd_sub.take() {
             // Refusals are reported as events, rate-limited.
@@ -99,9 +130,10 @@ fn main() -> Result<()> {
         for event in exec.drain_events() {
             log_event(&event);
         }
-        let t = exec.time();
+        moving.store(exec.is_commanded(), Ordering::Relaxed);
+        let t = time_offset + exec.time();
         let stamp = stamp_from_secs(t);
-        let due = schedule.due(t, gripper_acted, || {
+        let due = schedule.due(t, gripper_acted || scene_reset, || {
             exec.gripper_state().holding().is_some()
         });
         if due.joint_state {
@@ -128,6 +160,26 @@ fn main() -> Result<()> {
     }
     tracing::info!("sim_node stopping");
     Ok(())
+}
+
+/// The arm in the scene of `params.scene_file`, at its initial positions, behind the
+/// collision guard if it is on.
+fn simulation(params: &SimNodeParams, urdf_xml: &str, model: &RobotModel) -> Result<SimExecutor> {
+    let scene = Scene::from_yaml_file(&params.scene_file)?;
+    let physics = PhysicsConfig {
+        dt: params.physics_step,
+        initial_q: params.initial_positions,
+        ..PhysicsConfig::default()
+    };
+    let dt = physics.dt;
+    let world = SimWorld::new(urdf_xml, &params.urdf_file, model, &scene, physics)
+        .context("building the physics world")?;
+    let joint_names = std::array::from_fn(|i| model.arm_joint(i).name.clone());
+    let mut exec = SimExecutor::new(world, joint_names, params.watchdog_timeout);
+    if let Some(guard) = params.collision_guard(model, &scene, dt)? {
+        exec = exec.with_guard(guard);
+    }
+    Ok(exec)
 }
 
 fn log_event(event: &ExecutorEvent) {

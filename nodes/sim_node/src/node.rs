@@ -15,7 +15,9 @@ use crate::executor::SimExecutor;
 /// The GBT-C5A in rapier physics, with the real arm's topics: /joint_velocity_cmd and
 /// /gripper_cmd in; /joint_states, /scene, /robot_description and /clock out. Commands
 /// are clamped to the joint limits and the arm stops when they stop (watchdog_timeout).
-/// Parameters: params/sim_node.yaml; only the watchdog changes live.
+/// Parameters: params/sim_node.yaml; the watchdog and the scene change live (setting
+/// `scene_file`, even to the same file, resets the cell to it with the arm at its initial
+/// positions; refused while the arm moves or if the file does not load).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(extend("readOnly" = true))]
@@ -23,6 +25,8 @@ pub struct SimNodeParams {
     /// URDF of the arm (default: the assets' GBT-C5A).
     pub urdf_file: String,
     /// Scene YAML: table, blocks, bins, obstacles (default: the assets' default scene).
+    /// Setting it live resets the cell to that scene.
+    #[schemars(extend("readOnly" = false))]
     pub scene_file: String,
     /// Physics time step (s).
     #[schemars(range(min = 1e-4, max = 0.05))]
@@ -78,6 +82,19 @@ impl SimNodeParams {
             guard_margin: 0.005,
             guard_tool_margin: 0.003,
         }
+    }
+
+    /// Whether these values can replace the running ones: the scene file must load, and
+    /// a new scene is refused while the arm moves (`moving`).
+    pub fn check(&self, loaded_scene: &str, moving: bool) -> Result<(), String> {
+        arm_cell::Scene::from_yaml_file(&self.scene_file)
+            .map_err(|e| format!("scene_file: {e}"))?;
+        if moving && self.scene_file != loaded_scene {
+            return Err(format!(
+                "scene_file: the arm is moving; the scene changes only at rest (now {loaded_scene})"
+            ));
+        }
+        Ok(())
     }
 
     /// The collision guard these parameters ask for, on `model` in `scene`, checking

@@ -51,6 +51,11 @@ impl Watchdog {
         }
     }
 
+    /// Whether a command came within the timeout before `now` (without tripping).
+    pub fn is_fed(&self, now: f64) -> bool {
+        self.last_feed.is_some_and(|t| now - t <= self.timeout)
+    }
+
     /// Whether the last command may still drive the arm at `now`.
     pub fn allows_motion(&mut self, now: f64) -> bool {
         self.check(now) == WatchdogState::Fed

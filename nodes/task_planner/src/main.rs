@@ -163,6 +163,9 @@ fn main() -> Result<()> {
                     // DDS does not hand a node its own samples back: the goals follow them
                     // from here.
                     own_statuses.borrow_mut().push(msg);
+                    if state.is_terminal() {
+                        arm_planner_runtime::memory::release_free_memory();
+                    }
                 }
                 Output::Plan {
                     task_id,
