@@ -20,7 +20,8 @@ cargo test --workspace --locked "$@"
 # The patched DDS crate's own regression tests (vendor/README.md), when the whole suite runs.
 if [ $# -eq 0 ]; then
   CARGO_TARGET_DIR="$repo/target/vendor" cargo test --manifest-path vendor/rustdds/Cargo.toml \
-    --locked --lib -- rtps::reader::tests structure::dds_cache::tests discovery::discovery_db::tests
+    --locked --lib -- rtps::reader::tests rtps::writer::tests structure::dds_cache::tests \
+    discovery::discovery_db::tests
 fi
 # The fuzz targets, briefly (the long runs: scripts/fuzz.sh 600). Skipped when only some
 # tests were asked for.

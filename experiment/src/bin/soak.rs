@@ -258,6 +258,8 @@ fn run() -> Result<bool> {
     let instruction = node.publisher::<std_msgs::String>("instruction", qos::instruction())?;
     let sim_params = node.parameter_client("/sim_node")?;
     node.spawn_background()?;
+    // Ctrl-C ends the soak after the task at hand, with the report of those run.
+    let shutdown = node.shutdown();
     let mut w = Watch {
         node,
         instruction,
@@ -299,6 +301,10 @@ fn run() -> Result<bool> {
     }
 
     for index in 0..args.tasks {
+        if shutdown.requested() {
+            tracing::warn!("interrupted after {index} tasks: reporting those");
+            break;
+        }
         let (scenario, _, _) = prepare(index, &config, &model, &checker, &mut rejected)?;
         let scene_file = args.out.join(format!("scenes/{index:03}.yaml"));
         std::fs::write(&scene_file, scenario.scene_yaml())?;
@@ -344,6 +350,9 @@ fn run() -> Result<bool> {
                     bail!("{} died (see {}/{}.log)", p.name, logs.display(), p.name);
                 }
             }
+            if shutdown.requested() {
+                bail!("interrupted while waiting for task {index}'s scene");
+            }
             if Instant::now() > deadline {
                 bail!("task {index}: sim_node's scene or task_planner never appeared");
             }
@@ -366,7 +375,7 @@ fn run() -> Result<bool> {
         let mut end: Option<apm::TaskStatus> = None;
         let mut resent = false;
         let limit = Duration::from_secs_f64(args.task_timeout);
-        while end.is_none() && sent.elapsed() < limit {
+        while end.is_none() && sent.elapsed() < limit && !shutdown.requested() {
             if task_id.is_none() && !resent && sent.elapsed() > Duration::from_secs(3) {
                 // Not even PLANNING: the instruction was lost in discovery; once more.
                 resent = true;
