@@ -11,34 +11,21 @@ use support::{bin, domain, ros_env};
 
 #[test]
 fn consecutive_tasks_on_scenes_reset_in_one_sim_node_send_no_unsafe_command() {
-    let summary = soak(domain(93), "reset");
-    let nodes: Vec<&str> = summary["memory"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m["node"].as_str().unwrap())
-        .collect();
-    assert_eq!(
-        nodes,
-        ["rl_planner", "task_planner", "sim_node"],
-        "{summary}"
+    soak(
+        domain(93),
+        "reset",
+        &["rl_planner", "task_planner", "sim_node"],
     );
 }
 
 #[test]
 fn consecutive_tasks_with_sim_node_restarted_per_scene_send_no_unsafe_command() {
-    let summary = soak(domain(122), "restart");
-    let nodes: Vec<&str> = summary["memory"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m["node"].as_str().unwrap())
-        .collect();
-    assert_eq!(nodes, ["rl_planner", "task_planner"], "{summary}");
+    soak(domain(122), "restart", &["rl_planner", "task_planner"]);
 }
 
-/// Three tasks of the soak with sim_node's `scene_change`; its summary line.
-fn soak(d: u16, scene_change: &str) -> serde_json::Value {
+/// Three tasks of the soak with sim_node's `scene_change`, whose memory report must cover
+/// the `long_lived` nodes.
+fn soak(d: u16, scene_change: &str, long_lived: &[&str]) {
     let out = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("soak_{scene_change}_{}", std::process::id()));
     let tasks = 3;
@@ -94,6 +81,12 @@ fn soak(d: u16, scene_change: &str) -> serde_json::Value {
             "{m}"
         );
     }
+    let nodes: Vec<&str> = summary["memory"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["node"].as_str().unwrap())
+        .collect();
+    assert_eq!(nodes, long_lived, "{summary}");
     std::fs::remove_dir_all(&out).ok();
-    summary
 }
