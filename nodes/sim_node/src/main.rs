@@ -97,8 +97,11 @@ fn main() -> Result<()> {
             let current = node.parameters::<SimNodeParams>()?;
             exec.set_watchdog_timeout(current.watchdog_timeout);
             if scene_set && exec.is_commanded() {
-                // The check refused a new file; this is the same one set again.
-                tracing::warn!("scene_file set while the arm moves: the scene stays as it is");
+                // The check refuses a new file while a command drives the arm; this is
+                // the same file set again, or a command that came since the check.
+                tracing::warn!(
+                    "scene_file set while a command drives the arm: not reset (set it again at rest)"
+                );
             } else if scene_set {
                 match simulation(&current, &urdf_xml, &model) {
                     Ok(fresh) => {
