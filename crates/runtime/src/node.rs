@@ -505,6 +505,55 @@ mod tests {
         std::fs::remove_dir_all(dir).ok();
     }
 
+    #[derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+    struct Probe {
+        /// Must name a file that exists.
+        #[schemars(extend("readOnly" = false))]
+        file: String,
+        rate: f64,
+    }
+
+    #[test]
+    fn the_nodes_own_check_refuses_an_override_and_a_live_change_and_keeps_the_old_value() {
+        let exists = |p: &Probe| {
+            Path::new(&p.file)
+                .exists()
+                .then_some(())
+                .ok_or_else(|| format!("file: {} does not exist", p.file))
+        };
+        let defaults = Probe {
+            file: "/".into(),
+            rate: 1.0,
+        };
+        let err = NodeConfig::typed_checked(
+            "demo",
+            &defaults,
+            args(&["--ros-args", "-p", "file:=/nope"]),
+            exists,
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string().contains("file: /nope does not exist"),
+            "{err}"
+        );
+
+        let mut cfg = NodeConfig::typed_checked("demo", &defaults, args(&[]), exists).unwrap();
+        let err = cfg
+            .params
+            .set("file", ParamValue::String("/nope".into()))
+            .unwrap_err();
+        assert!(err.to_string().contains("does not exist"), "{err}");
+        assert_eq!(
+            cfg.parameters::<Probe>().unwrap().file,
+            "/",
+            "the change was undone"
+        );
+        cfg.params
+            .set("file", ParamValue::String("/tmp".into()))
+            .unwrap();
+        assert_eq!(cfg.parameters::<Probe>().unwrap().file, "/tmp");
+    }
+
     #[test]
     fn missing_params_file_names_the_file() {
         let err = NodeConfig::new(
