@@ -7,7 +7,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use serde_json::Value;
-use support::{bin, domain, ros_env, run_rclpy, strings, Proc};
+use support::graph::now;
+use support::{bin, domain, rclpy, ros_env, run_rclpy, strings, Proc};
 
 const SCRIPT: &str = "tests/rclpy/interop.py";
 const T: Duration = Duration::from_secs(40);
@@ -222,6 +223,32 @@ fn rclpy_lists_the_remapped_node_and_its_topics() {
         .terminate(Duration::from_secs(5))
         .expect("node did not stop on SIGTERM");
     assert!(status.success(), "exit status {status}");
+}
+
+#[test]
+fn a_node_stopped_by_sigterm_leaves_the_rclpy_graph_at_once_not_at_its_lease() {
+    // A node that exits without disposing of its DDS participant stays in every peer's
+    // graph (with its endpoints and the samples kept for them) until its lease ends,
+    // tens of seconds; a disposed one is forgotten at once.
+    let d = domain(123);
+    let (mut node, _) = start_node(d, &[]);
+    let watcher = Proc::spawn(
+        "watch-node",
+        rclpy(SCRIPT, &["watch-node", "--name", "interop_node"], d),
+    );
+    no_error(&watcher.wait_json(T, |v| v["k"] == "present" || v.get("error").is_some()));
+    let stopped_at = now();
+    let status = node
+        .terminate(Duration::from_secs(5))
+        .expect("node did not stop on SIGTERM");
+    assert!(status.success(), "exit status {status}");
+    let gone = watcher.wait_json(T, |v| v["k"] == "gone" || v.get("error").is_some());
+    no_error(&gone);
+    let after = gone["t"].as_f64().unwrap() - stopped_at;
+    assert!(
+        after < 5.0,
+        "rclpy still listed the node {after:.1} s after its SIGTERM: its participant was not disposed"
+    );
 }
 
 #[test]

@@ -165,6 +165,22 @@ def cmd_graph(node, a):
     return 0
 
 
+def cmd_watch_node(node, a):
+    """Streams {"k": "present"} once the node is in the graph, then {"k": "gone", "t": T}
+    (wall clock) when it has left it."""
+    def present():
+        return (a.name, a.ns) in node.get_node_names_and_namespaces()
+    if not spin_until(node, present, a.timeout):
+        out({"error": f"{a.ns}/{a.name} never appeared", "nodes": node.get_node_names_and_namespaces()})
+        return 2
+    out({"k": "present"})
+    if not spin_until(node, lambda: not present(), 120.0):
+        out({"error": f"{a.ns}/{a.name} never left the graph"})
+        return 2
+    out({"k": "gone", "t": time.time()})
+    return 0
+
+
 def cmd_params(node, a):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
@@ -242,6 +258,9 @@ def main():
     s = sub.add_parser("roundtrip")
     s.add_argument("kind", choices=["subgoals", "task_status"])
     s = sub.add_parser("graph")
+    s.add_argument("--name", required=True)
+    s.add_argument("--ns", default="/")
+    s = sub.add_parser("watch-node")
     s.add_argument("--name", required=True)
     s.add_argument("--ns", default="/")
     s = sub.add_parser("params")

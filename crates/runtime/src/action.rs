@@ -39,7 +39,7 @@ impl RosNode {
             feedback_publisher: qos::action_feedback(),
             status_publisher: qos::action_status(),
         };
-        self.node
+        self.ros_mut()
             .create_action_server(
                 ServiceMapping::Enhanced,
                 &action_name,
@@ -71,7 +71,7 @@ impl RosNode {
             feedback_subscription: qos::action_feedback(),
             status_subscription: qos::action_status(),
         };
-        self.node
+        self.ros_mut()
             .create_action_client(
                 ServiceMapping::Enhanced,
                 &action_name,

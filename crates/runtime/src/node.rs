@@ -204,13 +204,19 @@ fn apply_overrides(
 }
 
 pub struct RosNode {
-    pub node: Node,
-    pub context: Context,
+    /// Always `Some` but in `drop`, which ends it before the spinner ([`RosNode::ros`]).
+    node: Option<Node>,
+    /// Held so that the DDS participant is dropped here, after the background tasks, on
+    /// the thread that drops the node (its drop sends the dispose and joins discovery).
+    _participant: Context,
     config: NodeConfig,
     resolver: NameResolver,
     params: Arc<Mutex<ParameterSet>>,
     changes: smol::channel::Receiver<ParameterChange>,
     services: Option<ParameterServices>,
+    /// The spinner and the parameter services ([`RosNode::spawn_background`]): they hold
+    /// the DDS participant, so they end before the node does.
+    background: Vec<smol::Task<()>>,
     shutdown: Shutdown,
 }
 
@@ -218,6 +224,18 @@ impl Drop for RosNode {
     fn drop(&mut self) {
         // Its DDS threads end now, on purpose.
         crate::dds_health::mark_stopping();
+        // Ending the background tasks drops their handles on the participant, so it is
+        // dropped with this node and disposes of itself: peers forget this node at once
+        // instead of keeping its endpoints (and their samples) until its lease expires.
+        // The node goes first: its drop tells the spinner to stop (the spinner must still
+        // be there to hear it).
+        drop(self.node.take());
+        let tasks = std::mem::take(&mut self.background);
+        smol::block_on(async {
+            for task in tasks {
+                task.cancel().await;
+            }
+        });
     }
 }
 
@@ -304,27 +322,46 @@ impl RosNode {
         );
         crate::dds_health::watch(config.fully_qualified_name());
         Ok(RosNode {
-            node,
-            context,
+            node: Some(node),
+            _participant: context,
             config,
             resolver,
             params,
             changes,
             services: Some(services),
+            background: Vec::new(),
             shutdown,
         })
+    }
+
+    /// The ros2-client node under this one.
+    pub fn ros(&self) -> &Node {
+        self.node
+            .as_ref()
+            .expect("the node lives until RosNode is dropped")
+    }
+
+    pub(crate) fn ros_mut(&mut self) -> &mut Node {
+        self.node
+            .as_mut()
+            .expect("the node lives until RosNode is dropped")
     }
 
     /// Run the node's background work (discovery, graph info, parameter services) on
     /// smol's global executor. Call once, before waiting for messages.
     pub fn spawn_background(&mut self) -> Result<(), NodeError> {
-        let spinner = self.node.spinner().map_err(|e| NodeError::Create {
+        let spinner = self.ros_mut().spinner().map_err(|e| NodeError::Create {
             name: self.config.fully_qualified_name(),
             reason: format!("spinner: {e:?}"),
         })?;
-        smol::spawn(spinner.spin()).detach();
+        let name = self.config.fully_qualified_name();
+        self.background.push(smol::spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                tracing::error!("{name}: the node's spinner stopped: {e:?}");
+            }
+        }));
         if let Some(services) = self.services.take() {
-            smol::spawn(services.serve()).detach();
+            self.background.push(smol::spawn(services.serve()));
         }
         Ok(())
     }
@@ -394,7 +431,7 @@ impl RosNode {
         };
         let topic_name = Name::parse(&full).map_err(|e| endpoint_err(format!("{e:?}")))?;
         let topic = self
-            .node
+            .ros_mut()
             .create_topic(&topic_name, MessageTypeName::new(pkg, ty), qos)
             .map_err(|e| endpoint_err(format!("{e:?}")))?;
         Ok((topic, full))
@@ -406,7 +443,7 @@ impl RosNode {
         qos: QosProfile,
     ) -> Result<Publisher<T>, NodeError> {
         let (topic, full) = self.topic::<T>(name, &qos)?;
-        self.node
+        self.ros_mut()
             .create_publisher(&topic, Some(qos))
             .map_err(|e| NodeError::Endpoint {
                 kind: "publisher",
@@ -421,7 +458,7 @@ impl RosNode {
         qos: QosProfile,
     ) -> Result<Subscription<T>, NodeError> {
         let (topic, full) = self.topic::<T>(name, &qos)?;
-        self.node
+        self.ros_mut()
             .create_subscription(&topic, Some(qos))
             .map_err(|e| NodeError::Endpoint {
                 kind: "subscription",
@@ -432,17 +469,17 @@ impl RosNode {
 
     /// Subscriptions matched to `publisher` (readers discovered on its topic).
     pub fn matched_subscriptions<T: Serialize>(&self, publisher: &Publisher<T>) -> usize {
-        publisher.get_subscription_count(&self.node)
+        publisher.get_subscription_count(self.ros())
     }
 
     /// Subscriptions discovered on a topic (resolved like any topic name), from any node.
     pub fn topic_subscriptions(&self, topic: &str) -> Result<usize, NodeError> {
-        Ok(self.node.subscription_count(&self.resolve(topic)?))
+        Ok(self.ros().subscription_count(&self.resolve(topic)?))
     }
 
     /// Now, as a message stamp (follows /clock when use_sim_time is set).
     pub fn now(&self) -> arm_planner_msgs::builtin_interfaces::Time {
-        arm_planner_msgs::convert::stamp_from_nanos(self.node.time_now().to_nanos())
+        arm_planner_msgs::convert::stamp_from_nanos(self.ros().time_now().to_nanos())
     }
 }
 

@@ -50,7 +50,7 @@ impl RosNode {
         };
         let name = Name::parse(&service).map_err(|e| err(format!("{e:?}")))?;
         let client = self
-            .node
+            .ros_mut()
             .create_client(
                 ServiceMapping::Enhanced,
                 &name,

@@ -27,7 +27,7 @@ impl RosNode {
     ) -> Result<ServiceClient<S>, NodeError> {
         let (service_name, err) = self.endpoint_name("service client", name)?;
         let (pkg, ty) = split_type(S::ROS_SERVICE_NAME);
-        self.node
+        self.ros_mut()
             .create_client(
                 ServiceMapping::Enhanced,
                 &service_name,
@@ -49,7 +49,7 @@ impl RosNode {
         smol::block_on(async {
             // Biased: a server matched already wins over a timer that is due at once.
             futures::select_biased! {
-                () = client.wait_for_service(&self.node).fuse() => true,
+                () = client.wait_for_service(self.ros()).fuse() => true,
                 _ = smol::Timer::after(timeout).fuse() => false,
             }
         })
@@ -62,7 +62,7 @@ impl RosNode {
     ) -> Result<ServiceServer<S>, NodeError> {
         let (service_name, err) = self.endpoint_name("service server", name)?;
         let (pkg, ty) = split_type(S::ROS_SERVICE_NAME);
-        self.node
+        self.ros_mut()
             .create_server(
                 ServiceMapping::Enhanced,
                 &service_name,

@@ -195,7 +195,7 @@ fn main() -> Result<()> {
     let mut latest_scene: Option<Scene> = None;
     // The task whose plan /plan_review shows.
     let mut reviewing: Option<String> = None;
-    let now_ns = || node.node.time_now().to_nanos();
+    let now_ns = || node.ros().time_now().to_nanos();
     let shutdown = node.shutdown();
     let changes = node.parameter_changes();
     tracing::info!("waiting for /instruction and /execute_instruction goals");
