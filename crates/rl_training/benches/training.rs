@@ -4,7 +4,7 @@
 //!
 //!   cargo bench --workspace --profile dev --bench training
 //!
-//! Environment: BENCH_CONFIG (default params/training/reach.yaml; several, comma-separated, share one baseline run), BENCH_SEEDS (default "1"), BENCH_MAX_STEPS (default: the config's budget),
+//! Environment: BENCH_CONFIG (default params/training/reach_fast.yaml, the shipped recipe; several, comma-separated, share one baseline run), BENCH_SEEDS (default "1"), BENCH_MAX_STEPS (default: the config's budget),
 //! BENCH_BASELINE=0 skips the baseline, BASELINE_ARGS adds to `run.sh train`,
 //! ARM_PLANNER_BASELINE_DIR names the baseline's folder (the one holding run.sh; unset:
 //! the baseline is skipped).
@@ -45,7 +45,7 @@ fn main() {
             // cargo bench runs in the crate's folder: relative paths are from the repository.
             v.split(',').map(|p| repo().join(p.trim())).collect()
         })
-        .unwrap_or_else(|_| vec![repo().join("params/training/reach.yaml")]);
+        .unwrap_or_else(|_| vec![repo().join("params/training/reach_fast.yaml")]);
     let mut ours = Vec::new();
     let mut max_steps = 0;
     for config_path in &config_paths {
