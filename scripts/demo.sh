@@ -9,8 +9,10 @@ repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
 # cargo-fuzz (minutes to install) only serves scripts/fuzz.sh; the test command installs it.
 ARM_PLANNER_SKIP_FUZZ=1 bash scripts/setup.sh
-# The same build as scripts/test.sh, so either command reuses the other's artifacts.
-cargo build --workspace --all-targets --locked
+# Every binary of the workspace and nothing else (no test or bench targets): what the
+# README's other commands run. scripts/test.sh builds the same units and the tests beside
+# them (its dependency builds are these: features are the same), so neither order rebuilds.
+cargo build --workspace --bins --locked
 # shellcheck disable=SC1091
 source .venv/arm_planner_env.sh
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42} ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
