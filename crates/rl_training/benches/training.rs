@@ -93,6 +93,23 @@ fn main() {
                 o.evaluations.last().map(|e| e.success_rate).unwrap_or(0.0),
                 1000.0 * cpu / o.env_steps as f64
             );
+            // Where the time went: the parts of every iteration, and evaluation.
+            let part =
+                |f: fn(&rl_training::UpdateStats) -> f64| o.updates.iter().map(f).sum::<f64>();
+            let (env_s, sampling_s, update_s) = (
+                part(|u| u.environment_s),
+                part(|u| u.sampling_s),
+                part(|u| u.update_s),
+            );
+            let share = |x: f64| 100.0 * x / wall;
+            println!(
+                "      time: environments {env_s:.1} s ({:.0} %), sampling and advantages {sampling_s:.1} s ({:.0} %), PPO epochs {update_s:.1} s ({:.0} %), evaluation {:.1} s ({:.0} %)",
+                share(env_s),
+                share(sampling_s),
+                share(update_s),
+                o.evaluation_s,
+                share(o.evaluation_s)
+            );
             ours.push((
                 format!("{label} seed {seed}"),
                 train_sps,

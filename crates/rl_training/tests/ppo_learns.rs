@@ -73,3 +73,27 @@ fn same_seed_same_training() {
     let obs = [0.1f32; 18];
     assert_eq!(a.policy.act(&obs).unwrap(), b.policy.act(&obs).unwrap());
 }
+
+#[test]
+fn every_iteration_says_where_its_time_went_and_the_parts_fit_in_the_run() {
+    let model = RobotModel::from_urdf_file(arm_cell::AssetRoot::locate().unwrap().urdf()).unwrap();
+    let o = train(&tiny_task(2048), &model, |_| {}, |_, _| {}).unwrap();
+    for u in &o.updates {
+        assert!(
+            u.environment_s > 0.0 && u.sampling_s > 0.0 && u.update_s > 0.0,
+            "update {} did not time its parts: {u:?}",
+            u.update
+        );
+    }
+    let parts: f64 = o
+        .updates
+        .iter()
+        .map(|u| u.environment_s + u.sampling_s + u.update_s)
+        .sum();
+    assert!(
+        parts + o.evaluation_s <= o.wall_s,
+        "the parts ({parts} s + evaluation {} s) exceed the run's {} s",
+        o.evaluation_s,
+        o.wall_s
+    );
+}

@@ -1,3 +1,6 @@
+//! The PPO hyper-parameters (a training config's `ppo:` section) and their learning-rate
+//! schedule.
+
 use serde::Deserialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]

@@ -1,3 +1,5 @@
+//! Running statistics that normalise observations and scale rewards.
+
 /// Running mean and variance (Chan et al.'s parallel update), for observation and
 /// return normalisation.
 #[derive(Clone, Debug, PartialEq)]

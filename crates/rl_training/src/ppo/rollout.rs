@@ -1,3 +1,5 @@
+//! The rollout buffer and its advantages.
+
 /// One rollout of `n_steps` × `n_envs` transitions, step-major, and its GAE(λ)
 /// advantages and returns.
 #[derive(Clone, Debug)]

@@ -1,3 +1,8 @@
+//! The PPO trainer: collects a rollout from a batch of environments with the current
+//! policy, then runs the clipped-surrogate epochs over it; each iteration reports its
+//! losses and where its time went.
+
+use std::time::Instant;
 use tch::{nn, nn::OptimizerConfig, Kind, Tensor};
 
 use super::{BatchEnvironment, PpoConfig, RolloutBuffer, RunningMeanStd};
@@ -22,6 +27,11 @@ pub struct UpdateStats {
     pub approx_kl: f64,
     pub clip_fraction: f64,
     pub std: f64,
+    /// Wall time of this iteration's parts (s): stepping the environments, the rest of the
+    /// rollout (sampling actions, normalising, advantages), and the PPO epochs.
+    pub environment_s: f64,
+    pub sampling_s: f64,
+    pub update_s: f64,
 }
 
 pub struct PpoTrainer {
@@ -143,6 +153,7 @@ impl PpoTrainer {
         let gamma = self.config.gamma;
         self.buffer.clear();
         let (mut rewards, mut dones) = (vec![0f32; n], vec![0f32; n]);
+        let rollout_start = Instant::now();
         while !self.buffer.is_full() {
             let input = self.policy.features.compute(env.observations());
             self.observation_stats.update(&input);
@@ -160,7 +171,9 @@ impl PpoTrainer {
                 let lp = ActorCritic::log_prob(&mean, &log_std, &a);
                 (to_vec(&a), to_vec(&lp), to_vec(&value))
             };
+            let step_start = Instant::now();
             env.step(&actions);
+            stats.environment_s += step_start.elapsed().as_secs_f64();
             self.env_steps += n as u64;
             let mut truncated = Vec::new();
             for i in 0..n {
@@ -231,7 +244,10 @@ impl PpoTrainer {
             stats.mean_episode_length = f64::NAN;
         }
         stats.learning_rate = self.config.learning_rate_at(progress);
+        stats.sampling_s = rollout_start.elapsed().as_secs_f64() - stats.environment_s;
+        let update_start = Instant::now();
         self.update(&mut stats);
+        stats.update_s = update_start.elapsed().as_secs_f64();
         self.policy
             .set_normaliser(&self.observation_stats.mean, &self.observation_stats.var);
         self.updates += 1;
