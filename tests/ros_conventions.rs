@@ -1,14 +1,15 @@
 //! The graph keeps the ROS 2 conventions a user's tools rely on, checked with rclpy:
 //! `/clock` has one type, the standard one; every accepted parameter change is announced
 //! on `/parameter_events` with the standard profile, and a change of a parameter's type is
-//! refused; every binary answers `--help` with its usage and starts no node.
+//! refused; every binary answers `--help` with its usage and starts no node; every node
+//! stopped by SIGTERM exits 0 without an error in its log.
 
 mod support;
 
 use std::process::Command;
 use std::time::Duration;
 
-use support::graph::node;
+use support::graph::{node, node_command};
 use support::{bin, domain, rclpy, ros_env, Proc};
 
 #[test]
@@ -137,4 +138,54 @@ fn every_binary_answers_help_and_starts_no_node() {
         "--help started a node: {seen}"
     );
     std::fs::remove_dir_all(cwd).ok();
+}
+
+#[test]
+fn every_node_stopped_by_sigterm_exits_0_and_logs_no_error_on_the_way_out() {
+    // Each node disposes of its DDS participant when it stops; an endpoint dropped after
+    // it must not turn a clean stop into error lines.
+    let d = domain(124);
+    let names = [
+        "sim_node",
+        "rl_planner",
+        "task_planner",
+        "robot_state_publisher",
+        "cell_markers",
+    ];
+    let logs = std::env::temp_dir().join(format!("arm_planner_clean_stop_{}", std::process::id()));
+    std::fs::create_dir_all(&logs).unwrap();
+    let log_of = |name: &str| logs.join(format!("{name}.log"));
+    let mut nodes: Vec<Proc> = names
+        .iter()
+        .map(|n| {
+            let log = std::fs::File::create(log_of(n)).unwrap();
+            Proc::spawn_logging_to(n, node_command(n, d, &[]), log)
+        })
+        .collect();
+    for p in &nodes {
+        let end = std::time::Instant::now() + Duration::from_secs(30);
+        while !std::fs::read_to_string(log_of(&p.name))
+            .unwrap_or_default()
+            .contains("started on ROS_DOMAIN_ID")
+        {
+            assert!(std::time::Instant::now() < end, "{} did not start", p.name);
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+    // Long enough for every node to match the others' endpoints.
+    std::thread::sleep(Duration::from_secs(3));
+    for p in &mut nodes {
+        let status = p
+            .terminate(Duration::from_secs(10))
+            .unwrap_or_else(|| panic!("{} did not stop on SIGTERM", p.name));
+        assert!(status.success(), "{} exited with {status}", p.name);
+        let log = std::fs::read_to_string(log_of(&p.name)).unwrap();
+        let errors: Vec<&str> = log.lines().filter(|l| l.contains("ERROR")).collect();
+        assert!(
+            errors.is_empty(),
+            "{} logged errors while stopping: {errors:#?}",
+            p.name
+        );
+    }
+    let _ = std::fs::remove_dir_all(&logs);
 }

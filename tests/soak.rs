@@ -48,6 +48,11 @@ fn soak(d: u16, scene_change: &str, long_lived: &[&str]) {
         });
     eprintln!("{stdout}");
     assert_eq!(run.status.code(), Some(0), "{summary}");
+    // Its DDS endpoints outlive its node (the participant is disposed first): that is
+    // no error (it was: "Cannot remove Writer … Disconnected" for each at exit).
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.contains("ERROR")).collect();
+    assert!(errors.is_empty(), "the soak logged errors: {errors:#?}");
     assert_eq!(summary["tasks_run"], tasks, "{summary}");
     assert_eq!(summary["unsafe_commands"], 0, "{summary}");
     // The check saw the motion it judged.

@@ -72,7 +72,18 @@ impl Proc {
 
     /// As [`Proc::spawn`], with stdin left as `cmd` has it (e.g. piped, taken by the caller).
     pub fn spawn_keeping_stdin(name: &str, mut cmd: Command) -> Proc {
-        cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
+        cmd.stderr(Stdio::inherit());
+        Self::spawn_configured(name, cmd)
+    }
+
+    /// As [`Proc::spawn`], with its stderr (the node's log) written to `log`.
+    pub fn spawn_logging_to(name: &str, mut cmd: Command, log: std::fs::File) -> Proc {
+        cmd.stdin(Stdio::null()).stderr(log);
+        Self::spawn_configured(name, cmd)
+    }
+
+    fn spawn_configured(name: &str, mut cmd: Command) -> Proc {
+        cmd.stdout(Stdio::piped());
         let mut child = cmd
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
