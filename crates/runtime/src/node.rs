@@ -224,11 +224,11 @@ impl Drop for RosNode {
     fn drop(&mut self) {
         // Its DDS threads end now, on purpose.
         crate::dds_health::mark_stopping();
-        // Ending the background tasks drops their handles on the participant, so it is
-        // dropped with this node and disposes of itself: peers forget this node at once
-        // instead of keeping its endpoints (and their samples) until its lease expires.
-        // The node goes first: its drop tells the spinner to stop (the spinner must still
-        // be there to hear it).
+        // The ros2-client node goes first: its drop tells the spinner to stop (the spinner
+        // must still be there to hear it, or ros2-client logs an error). Ending the
+        // background tasks then drops their handles on the participant, which is dropped
+        // with this node and disposes of itself: peers forget this node at once instead
+        // of keeping its endpoints (and their samples) until its lease expires.
         drop(self.node.take());
         let tasks = std::mem::take(&mut self.background);
         smol::block_on(async {
