@@ -10,7 +10,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use support::graph::{node, node_command};
-use support::{bin, domain, rclpy, ros_env, Proc};
+use support::{bin, domain, error_lines, rclpy, ros_env, Proc};
 
 #[test]
 fn clock_has_one_type_the_standard_one_and_ticks() {
@@ -180,7 +180,7 @@ fn every_node_stopped_by_sigterm_exits_0_and_logs_no_error_on_the_way_out() {
             .unwrap_or_else(|| panic!("{} did not stop on SIGTERM", p.name));
         assert!(status.success(), "{} exited with {status}", p.name);
         let log = std::fs::read_to_string(log_of(&p.name)).unwrap();
-        let errors: Vec<&str> = log.lines().filter(|l| l.contains("ERROR")).collect();
+        let errors = error_lines(&log);
         assert!(
             errors.is_empty(),
             "{} logged errors while stopping: {errors:#?}",

@@ -7,7 +7,7 @@ mod support;
 
 use std::process::Command;
 
-use support::{bin, domain, ros_env};
+use support::{bin, domain, error_lines, ros_env};
 
 #[test]
 fn consecutive_tasks_on_scenes_reset_in_one_sim_node_send_no_unsafe_command() {
@@ -51,7 +51,7 @@ fn soak(d: u16, scene_change: &str, long_lived: &[&str]) {
     // Its DDS endpoints outlive its node (the participant is disposed first): that is
     // no error (it was: "Cannot remove Writer … Disconnected" for each at exit).
     let stderr = String::from_utf8_lossy(&run.stderr);
-    let errors: Vec<&str> = stderr.lines().filter(|l| l.contains("ERROR")).collect();
+    let errors = error_lines(&stderr);
     assert!(errors.is_empty(), "the soak logged errors: {errors:#?}");
     assert_eq!(summary["tasks_run"], tasks, "{summary}");
     assert_eq!(summary["unsafe_commands"], 0, "{summary}");

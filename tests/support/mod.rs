@@ -166,6 +166,11 @@ impl Drop for Proc {
     }
 }
 
+/// The lines of a node's log at ERROR level.
+pub fn error_lines(log: &str) -> Vec<&str> {
+    log.lines().filter(|l| l.contains("ERROR")).collect()
+}
+
 pub fn signal(pid: u32, sig: &str) {
     let _ = Command::new("kill")
         .arg(format!("-{sig}"))
