@@ -1,12 +1,14 @@
-//! Generates Rust types from msg/*.msg and action/*.action (this package) and from the
-//! standard packages installed by scripts/setup.sh, so every definition has exactly one
-//! source.
+//! Generates Rust types from msg/*.msg and action/*.action (this package) and, from the
+//! standard packages installed by scripts/setup.sh, for the standard types the graph uses
+//! (`STANDARD_INTERFACES` and what their fields contain), so every definition has exactly
+//! one source.
 //!
 //! The generator reads actions the ROS 1 way (wrapped in actionlib_msgs, which ROS 2 does
 //! not have), so each action's goal, result and feedback are handed to it as the three
 //! messages `<Action>Goal`, `<Action>Result` and `<Action>Feedback` of a copy of this
 //! package in OUT_DIR; ros2-client adds the ROS 2 action's own wrappers around them.
 
+use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 /// Standard packages the graph uses; their dependencies are resolved from the same share/.
@@ -18,6 +20,27 @@ const STANDARD_PACKAGES: &[&str] = &[
     "sensor_msgs",
     "rosgraph_msgs",
     "visualization_msgs",
+];
+/// The standard messages and services the graph's code names; the types their fields use are
+/// added. Generating only these (not the seven packages whole, ~120 types) keeps this crate's
+/// compile, on every cold build's critical path, to a fraction.
+const STANDARD_INTERFACES: &[&str] = &[
+    "builtin_interfaces/Time",
+    "std_msgs/Header",
+    "std_msgs/String",
+    "std_msgs/Empty",
+    "std_msgs/ColorRGBA",
+    "std_srvs/Trigger",
+    "geometry_msgs/Point",
+    "geometry_msgs/Pose",
+    "geometry_msgs/Quaternion",
+    "geometry_msgs/Vector3",
+    "geometry_msgs/Transform",
+    "geometry_msgs/TransformStamped",
+    "sensor_msgs/JointState",
+    "rosgraph_msgs/Clock",
+    "visualization_msgs/MarkerArray",
+    "tf2_msgs/TFMessage",
 ];
 /// Standard packages the wheels do not carry, from msgs/standard/ (always: a ROS install's
 /// tf2_msgs also has an action, which the generator would read the ROS 1 way).
@@ -52,14 +75,83 @@ fn main() {
         search.push(manifest.join("standard").join(pkg));
     }
     println!("cargo:rerun-if-changed=standard");
-    let (source, inputs) =
-        roslibrust_codegen::find_and_generate_ros_messages_without_ros_package_path(search)
-            .unwrap_or_else(|e| panic!("arm_planner_msgs: message generation failed: {e:#}"));
-    for path in inputs {
+    let fail = |e: &dyn std::fmt::Display| -> ! {
+        panic!("arm_planner_msgs: message generation failed: {e:#}")
+    };
+    let (messages, services, _) =
+        roslibrust_codegen::find_and_parse_ros_messages(&search).unwrap_or_else(|e| fail(&e));
+
+    // The closure of this package's types and STANDARD_INTERFACES over the types of their fields.
+    let index: HashMap<String, usize> = messages
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (format!("{}/{}", m.package, m.name), i))
+        .collect();
+    let services: Vec<_> = services
+        .into_iter()
+        .filter(|s| {
+            s.package == "arm_planner_msgs" || STANDARD_INTERFACES.contains(&&*s.get_full_name())
+        })
+        .collect();
+    let mut wanted: Vec<String> = messages
+        .iter()
+        .filter(|m| m.package == "arm_planner_msgs")
+        .map(|m| format!("{}/{}", m.package, m.name))
+        .chain(STANDARD_INTERFACES.iter().map(|n| n.to_string()))
+        .filter(|n| index.contains_key(n))
+        .collect();
+    for s in &services {
+        for f in s.request_type.fields.iter().chain(&s.response_type.fields) {
+            if !f.field_type.is_primitive() {
+                wanted.push(f.get_full_type_name());
+            }
+        }
+    }
+    let mut keep = BTreeSet::new();
+    while let Some(name) = wanted.pop() {
+        // Names the generator resolves itself (builtin_interfaces) may be absent from share/.
+        let Some(&i) = index.get(&name) else { continue };
+        if keep.insert(i) {
+            wanted.extend(
+                messages[i]
+                    .fields
+                    .iter()
+                    .filter(|f| !f.field_type.is_primitive())
+                    .map(|f| f.get_full_type_name()),
+            );
+        }
+    }
+    for name in STANDARD_INTERFACES {
+        let found =
+            index.contains_key(*name) || services.iter().any(|s| s.get_full_name() == *name);
+        assert!(
+            found,
+            "arm_planner_msgs: {name} is in none of the standard packages searched"
+        );
+    }
+    let messages: Vec<_> = messages
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| keep.contains(i))
+        .map(|(_, m)| m)
+        .collect();
+    for path in messages
+        .iter()
+        .map(|m| &m.path)
+        .chain(services.iter().map(|s| &s.path))
+    {
         if !path.starts_with(&out) {
             println!("cargo:rerun-if-changed={}", path.display());
         }
     }
+    let (messages, services) = roslibrust_codegen::resolve_dependency_graph(messages, services)
+        .unwrap_or_else(|e| fail(&e));
+    let source = roslibrust_codegen::generate_rust_ros_message_definitions(
+        messages,
+        services,
+        &roslibrust_codegen::CodegenOptions::default(),
+    )
+    .unwrap_or_else(|e| fail(&e));
     std::fs::write(out.join("messages.rs"), source.to_string()).unwrap();
 }
 

@@ -7,12 +7,15 @@
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
-# cargo-fuzz (minutes to install) only serves scripts/fuzz.sh; the test command installs it.
-ARM_PLANNER_SKIP_FUZZ=1 bash scripts/setup.sh
-# Every binary of the workspace and nothing else (no test or bench targets): what the
-# README's other commands run. scripts/test.sh builds the same units and the tests beside
-# them (its dependency builds are these: features are the same), so neither order rebuilds.
-cargo build --workspace --bins --locked
+# Only what the demo needs: the check tools, the messages for rclpy and cargo-fuzz are the
+# test command's (scripts/test.sh runs the full set-up).
+bash scripts/setup.sh --demo
+# The demo's binaries first, so the arm moves minutes sooner; the rest of the workspace's
+# binaries are built after the demo (below). `--workspace` with `--bin` resolves features for
+# the whole workspace, so these units are the ones `--bins` and scripts/test.sh build: no
+# order rebuilds anything.
+demo_bins=(launch record instruct sim_node rl_planner task_planner robot_state_publisher cell_markers)
+cargo build --workspace --locked "${demo_bins[@]/#/--bin=}"
 # shellcheck disable=SC1091
 source .venv/arm_planner_env.sh
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42} ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
@@ -38,4 +41,11 @@ if ! kill -0 "$launcher" 2>/dev/null; then
   echo "the graph stopped early; see $log" >&2
   status=3
 fi
+kill -INT "$launcher" 2>/dev/null || true
+wait "$launcher" 2>/dev/null || true
+trap - EXIT
+# Every other binary (experiment, soak, train, evaluate, agilebot_bridge, mcp_server, ...),
+# so that each README command after this one starts at once.
+echo "building the workspace's other binaries for the README's other commands"
+cargo build --workspace --bins --locked --quiet || status=4
 exit "$status"

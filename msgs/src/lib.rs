@@ -1,7 +1,8 @@
 //! The message types of the arm_planner graph.
 //!
-//! Generated at build time from `msg/*.msg` and from the standard packages' own .msg
-//! files (installed by `scripts/setup.sh`); the one standard message the wheels lack,
+//! Generated at build time from `msg/*.msg` and, for the standard types the graph uses
+//! (`STANDARD_INTERFACES` in build.rs), from the standard packages' own .msg files
+//! (installed by `scripts/setup.sh`); the one standard message the wheels lack,
 //! tf2_msgs/TFMessage, comes from `standard/` (its README says why).
 //! Modules follow ROS package names: `arm_planner_msgs::arm_planner_msgs::Subgoal`,
 //! `arm_planner_msgs::sensor_msgs::JointState`, ...
