@@ -7,8 +7,7 @@
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
-# Only what the demo needs: the check tools, the messages for rclpy and cargo-fuzz are the
-# test command's (scripts/test.sh runs the full set-up).
+# Only what the demo needs; the rest of the set-up runs after the demo (below).
 bash scripts/setup.sh --demo
 # The demo's binaries first, so the arm moves minutes sooner; the rest of the workspace's
 # binaries are built after the demo (below). `--workspace` with `--bin` resolves features for
@@ -44,8 +43,10 @@ fi
 kill -INT "$launcher" 2>/dev/null || true
 wait "$launcher" 2>/dev/null || true
 trap - EXIT
-# Every other binary (experiment, soak, train, evaluate, agilebot_bridge, mcp_server, ...),
-# so that each README command after this one starts at once.
-echo "building the workspace's other binaries for the README's other commands"
+# The rest of the set-up (arm_planner_msgs for rclpy, the check tools) and every other
+# binary (experiment, soak, train, evaluate, agilebot_bridge, mcp_server, ...), so that each
+# README command after this one starts at once. cargo-fuzz stays the test command's.
+echo "finishing the set-up and building the workspace's other binaries for the README's other commands"
+ARM_PLANNER_SKIP_FUZZ=1 bash scripts/setup.sh || status=4
 cargo build --workspace --bins --locked --quiet || status=4
 exit "$status"
