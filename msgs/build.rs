@@ -98,7 +98,6 @@ fn main() {
         .filter(|m| m.package == "arm_planner_msgs")
         .map(|m| format!("{}/{}", m.package, m.name))
         .chain(STANDARD_INTERFACES.iter().map(|n| n.to_string()))
-        .filter(|n| index.contains_key(n))
         .collect();
     for s in &services {
         for f in s.request_type.fields.iter().chain(&s.response_type.fields) {

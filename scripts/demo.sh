@@ -23,7 +23,11 @@ log=$(mktemp /tmp/arm_planner_demo.XXXXXX.log)
 # The launcher runs the graph (params/launch/sim.yaml) and stops every node on exit.
 target/debug/launch params/launch/sim.yaml --set "task_planner.planner=${DEMO_PLANNER:-offline}" >"$log" 2>&1 &
 launcher=$!
-trap 'kill -INT "$launcher" 2>/dev/null || true; wait "$launcher" 2>/dev/null || true' EXIT
+stop_graph() {
+  kill -INT "$launcher" 2>/dev/null || true
+  wait "$launcher" 2>/dev/null || true
+}
+trap stop_graph EXIT
 echo "graph started: sim_node, rl_planner, task_planner, robot_state_publisher, cell_markers (node logs in $log)"
 status=0
 mkdir -p runs/demo
@@ -40,8 +44,7 @@ if ! kill -0 "$launcher" 2>/dev/null; then
   echo "the graph stopped early; see $log" >&2
   status=3
 fi
-kill -INT "$launcher" 2>/dev/null || true
-wait "$launcher" 2>/dev/null || true
+stop_graph
 trap - EXIT
 # The rest of the set-up (arm_planner_msgs for rclpy, the check tools) and every other
 # binary (experiment, soak, train, evaluate, agilebot_bridge, mcp_server, ...), so that each

@@ -8,11 +8,14 @@
 //! dependency that brings a proc macro would silently be optimised again; a runtime crate
 //! added to the list by mistake would slow the arm's control loop.
 
+mod support;
+
 use std::collections::{BTreeSet, HashMap};
-use std::path::Path;
 use std::process::Command;
+use std::sync::OnceLock;
 
 use serde_json::Value;
+use support::repo;
 
 /// Linked crates built unoptimised on purpose, and why that costs the nodes nothing.
 const UNOPTIMISED_AT_RUNTIME: &[(&str, &str)] = &[
@@ -26,10 +29,6 @@ const UNOPTIMISED_AT_RUNTIME: &[(&str, &str)] = &[
     ),
 ];
 
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn host_triple() -> String {
     let out = Command::new("rustc")
         .arg("-vV")
@@ -42,10 +41,22 @@ fn host_triple() -> String {
         .expect("rustc -vV names its host")
 }
 
-/// Every package of the build graph, split into those some workspace binary, library or
-/// test links (reached over normal or dev edges, not through a proc macro) and those only
+/// The names of the crates some workspace binary, library or test links, and of those only
 /// the build runs.
-fn runtime_and_build_only_crates() -> (BTreeSet<String>, BTreeSet<String>) {
+struct CrateSplit {
+    runtime: BTreeSet<String>,
+    build_only: BTreeSet<String>,
+}
+
+/// Every package of the build graph, split into those linked (reached over normal or dev
+/// edges, not through a proc macro) and the others; `cargo metadata` runs once per test
+/// binary.
+fn crate_split() -> &'static CrateSplit {
+    static SPLIT: OnceLock<CrateSplit> = OnceLock::new();
+    SPLIT.get_or_init(resolve_crate_split)
+}
+
+fn resolve_crate_split() -> CrateSplit {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
         .args(["metadata", "--format-version", "1", "--locked", "--offline"])
@@ -120,9 +131,10 @@ fn runtime_and_build_only_crates() -> (BTreeSet<String>, BTreeSet<String>) {
     };
     let linked = walk(&|dep, linked| linked && !is_proc_macro(dep));
     let all = walk(&|_, _| true);
-    let runtime: BTreeSet<String> = linked.iter().map(|id| name(id)).collect();
-    let build_only = all.difference(&linked).map(|id| name(id)).collect();
-    (runtime, build_only)
+    CrateSplit {
+        runtime: linked.iter().map(|id| name(id)).collect(),
+        build_only: all.difference(&linked).map(|id| name(id)).collect(),
+    }
 }
 
 /// The crates `[profile.dev.package]` builds at opt-level 0.
@@ -144,7 +156,7 @@ fn unoptimised_in_dev_profile() -> BTreeSet<String> {
 
 #[test]
 fn every_crate_that_only_runs_at_build_time_is_built_unoptimised() {
-    let (_, build_only) = runtime_and_build_only_crates();
+    let build_only = &crate_split().build_only;
     let unoptimised = unoptimised_in_dev_profile();
     assert!(
         build_only.len() > 20,
@@ -160,7 +172,7 @@ fn every_crate_that_only_runs_at_build_time_is_built_unoptimised() {
 
 #[test]
 fn no_crate_the_nodes_run_is_built_unoptimised_unless_it_says_why() {
-    let (runtime, _) = runtime_and_build_only_crates();
+    let runtime = &crate_split().runtime;
     let slowed: Vec<_> = unoptimised_in_dev_profile()
         .into_iter()
         .filter(|c| runtime.contains(c) && !UNOPTIMISED_AT_RUNTIME.iter().any(|(n, _)| n == c))
