@@ -143,13 +143,17 @@ fn the_markers_show_the_scene_the_plan_and_the_tool_path_of_the_executed_task() 
     let markers = latest(&view, "markers").clone();
     assert!(f(&markers["t"]) > since);
 
-    let waypoints: Vec<[f64; 3]> = plan["subgoals"]
+    let move_carts: Vec<&Value> = plan["subgoals"]
         .as_array()
         .unwrap()
         .iter()
         .filter(|s| s[0] == "move_cart")
+        .collect();
+    let waypoints: Vec<[f64; 3]> = move_carts
+        .iter()
         .map(|s| std::array::from_fn(|i| f(&s[i + 1])))
         .collect();
+    let tolerances: Vec<f64> = move_carts.iter().map(|s| f(&s[4])).collect();
     let line = in_ns(&markers, "plan")
         .into_iter()
         .find(|m| m["type"] == 4)
@@ -174,14 +178,16 @@ fn the_markers_show_the_scene_the_plan_and_the_tool_path_of_the_executed_task() 
         .map(xyz)
         .collect();
     assert!(path.len() >= 20, "{} points", path.len());
-    for w in &waypoints {
+    // A waypoint is reached within its tolerance (passed through, at travel height); the
+    // drawn path is sampled, so a point may lie up to a centimetre beyond.
+    for (w, tolerance) in waypoints.iter().zip(&tolerances) {
         let nearest = path
             .iter()
             .map(|p| dist(*p, *w))
             .fold(f64::INFINITY, f64::min);
         assert!(
-            nearest < 0.02,
-            "the tool path passes {nearest:.3} m from the waypoint {w:?}"
+            nearest < tolerance + 0.01,
+            "the tool path passes {nearest:.3} m from the waypoint {w:?} (tolerance {tolerance})"
         );
     }
 

@@ -6,7 +6,7 @@ object per line on stdout, stamped with the wall clock:
         "quat": [x, y, z, w], "scale": [x, y, z], "rgba": [r, g, b, a], "points": [[x, y, z], ...],
         "text": s}, ...]}                                          every /cell_markers
   {"k": "scene", "t": T, "objects": [{"id", "kind", "color", "pos", "size", "yaw"}, ...]}  /scene
-  {"k": "plan", "t": T, "id": task, "subgoals": [[action, x, y, z], ...]}               /subgoals
+  {"k": "plan", "t": T, "id": task, "subgoals": [[action, x, y, z, tolerance], ...]}               /subgoals
   {"k": "s", "t": T, "id": task, "state": n}                                       /task_status
 
 and publishes {"instruction": "text"} from stdin on /instruction ({"k": "sent"} after it).
@@ -65,7 +65,8 @@ def main():
 
     def on_plan(m):
         out({"k": "plan", "id": m.task_id,
-             "subgoals": [[s.action_type] + xyz(s.position) for s in m.subgoals]})
+             "subgoals": [[s.action_type] + xyz(s.position) + [s.tolerance]
+                          for s in m.subgoals]})
 
     def on_status(m):
         out({"k": "s", "id": m.task_id, "state": m.state})

@@ -60,8 +60,10 @@ impl FromStr for ActionType {
 
 /// Success radius of a sub-goal when the plan does not say (m).
 pub const DEFAULT_TOLERANCE: f64 = 0.01;
-/// Fraction of the joint velocity limits when the plan does not say.
-pub const DEFAULT_SPEED_SCALE: f64 = 0.5;
+/// Fraction of the joint velocity limits when the plan does not say: all of it. Near
+/// objects the executor slows down by itself (the precision servo's deceleration, the
+/// collision guard), so a plan needs no slow steps to be safe.
+pub const DEFAULT_SPEED_SCALE: f64 = 1.0;
 
 /// One step, field for field `arm_planner_msgs/Subgoal`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

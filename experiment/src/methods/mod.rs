@@ -4,4 +4,4 @@ pub mod fusion;
 pub mod pure_llm;
 
 pub use fusion::Fusion;
-pub use pure_llm::{JointMove, JointMoveConfig, PureLlm};
+pub use pure_llm::{JointMoveConfig, PureLlm};

@@ -6,8 +6,8 @@ use arm_cell::HOME;
 use arm_model::{ArmKinematics, KinematicArm, RobotModel, ARM_DOF};
 use nalgebra::Point3;
 use rl_planner::execution::{
-    ExecutionConfig, ExecutionPlan, JointFeedback, PlannedStep, StatusEvent, SubgoalExecutor,
-    TaskOutcome,
+    ExecutionConfig, ExecutionPlan, JointFeedback, JointMove, PlannedStep, StatusEvent,
+    SubgoalExecutor, TaskOutcome,
 };
 use rl_planner::ActorCritic;
 
@@ -337,7 +337,7 @@ fn a_vertical_approach_goes_straight_down() {
             steps: vec![PlannedStep::MoveCart {
                 target: Point3::new(0.40, 0.25, 0.02),
                 tolerance: 0.005,
-                speed_scale: 0.25,
+                speed_scale: 1.0,
                 description: "grasp".into(),
             }],
         },
@@ -411,5 +411,185 @@ fn commands_change_no_faster_than_the_training_acceleration_limit() {
     assert!(
         worst > 0.5 * limit,
         "the moves never used the acceleration ({worst:.2})"
+    );
+}
+
+/// Runs `plan` from `q` to its end; returns the outcome, its duration, the tool's tilt from
+/// straight down at the end (rad) and the slowest the fastest joint moved between the first
+/// and the last step's start (rad/s; zero when the arm stopped on the way).
+fn run_timed(
+    exec: &mut SubgoalExecutor,
+    arm: &mut Arm,
+    q: &[f64; ARM_DOF],
+    plan: ExecutionPlan,
+) -> (TaskOutcome, f64, f64, f64) {
+    arm.reset(q).unwrap();
+    let steps = plan.steps.len();
+    let mut t = 0.0;
+    exec.submit(plan, t);
+    let mut last = [0.0; ARM_DOF];
+    let mut slowest = f64::INFINITY;
+    let mut moving = false;
+    while t < 30.0 {
+        exec.on_feedback(feedback(arm, &[], t));
+        let tick = exec.tick(t);
+        if let Some(v) = tick.velocity {
+            last = v;
+        }
+        for e in &tick.events {
+            if let StatusEvent::Executing { index, .. } = e {
+                moving = *index + 1 < steps;
+            }
+        }
+        if let Some((outcome, _)) = finished(&tick.events) {
+            let tool_z = arm.tcp_pose().rotation * nalgebra::Vector3::z();
+            let tilt = tool_z.angle(&-nalgebra::Vector3::z());
+            return (outcome, t, tilt, slowest);
+        }
+        arm.advance(&last, DT);
+        t += DT;
+        if moving && t > 0.2 {
+            let speed = arm
+                .joint_velocities()
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            slowest = slowest.min(speed);
+        }
+    }
+    panic!("the plan did not end within 30 s");
+}
+
+#[test]
+fn move_home_follows_the_time_optimal_joint_trajectory_and_ends_there_at_rest() {
+    let (model, mut exec) = setup();
+    let mut arm = Arm::new(&model);
+    let start = [0.9, 0.3, -0.4, 0.5, -0.6, 0.2];
+    let plan = ExecutionPlan {
+        task_id: "home".into(),
+        steps: vec![PlannedStep::MoveHome { speed_scale: 1.0 }],
+    };
+    let (outcome, took, _, _) = run_timed(&mut exec, &mut arm, &start, plan);
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+    let limits = model.arm_limits().map(|l| l.velocity);
+    let optimal = JointMove::new(
+        start,
+        HOME,
+        &limits,
+        exec.config.acceleration_limit,
+        exec.config.jerk_limit,
+    )
+    .unwrap()
+    .duration;
+    // The trajectory's duration, then the settling of the tracking (a few periods).
+    assert!(
+        took >= optimal - DT && took <= optimal + 0.25,
+        "home took {took:.3} s, the time-optimal move {optimal:.3} s"
+    );
+    let q = arm.joint_positions();
+    assert!((0..ARM_DOF).all(|i| (q[i] - HOME[i]).abs() < exec.config.home_tolerance));
+    // At half speed it takes longer: the plan's speed_scale holds.
+    let half = ExecutionPlan {
+        task_id: "home-half".into(),
+        steps: vec![PlannedStep::MoveHome { speed_scale: 0.5 }],
+    };
+    let (_, slower, _, _) = run_timed(&mut exec, &mut arm, &start, half);
+    assert!(
+        slower > took + 0.3,
+        "{slower:.3} s at half speed vs {took:.3} s"
+    );
+}
+
+#[test]
+fn a_waypoint_before_move_home_is_passed_through_without_stopping() {
+    let (model, mut exec) = setup();
+    let mut arm = Arm::new(&model);
+    let plan = || ExecutionPlan {
+        task_id: "retreat".into(),
+        steps: vec![
+            move_to(0.30, 0.35, 0.22, 0.03),
+            PlannedStep::MoveHome { speed_scale: 1.0 },
+        ],
+    };
+    let (outcome, blended, _, slowest) = run_timed(&mut exec, &mut arm, &HOME, plan());
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+    assert!(
+        slowest > 0.05,
+        "the arm stopped on the way ({slowest:.3} rad/s)"
+    );
+    exec.config.blend_waypoints = false;
+    let (outcome, stopped, _, slowest) = run_timed(&mut exec, &mut arm, &HOME, plan());
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+    assert!(slowest < exec.config.settle_speed, "{slowest:.3} rad/s");
+    assert!(
+        blended < stopped,
+        "blended {blended:.3} s, stopped {stopped:.3} s"
+    );
+}
+
+/// When the TCP first comes within `radius` of `target` under `plan`: the time and the
+/// tool's tilt from straight down (rad).
+fn arrival(
+    exec: &mut SubgoalExecutor,
+    arm: &mut Arm,
+    plan: ExecutionPlan,
+    target: Point3<f64>,
+    radius: f64,
+) -> (f64, f64) {
+    arm.reset(&HOME).unwrap();
+    let mut t = 0.0;
+    exec.submit(plan, t);
+    let mut last = [0.0; ARM_DOF];
+    while t < 10.0 {
+        exec.on_feedback(feedback(arm, &[], t));
+        if let Some(v) = exec.tick(t).velocity {
+            last = v;
+        }
+        arm.advance(&last, DT);
+        t += DT;
+        if (arm.tcp_position() - target).norm() < radius {
+            let tool_z = arm.tcp_pose().rotation * nalgebra::Vector3::z();
+            exec.cancel("measured", t);
+            return (t, tool_z.angle(&-nalgebra::Vector3::z()));
+        }
+    }
+    panic!("the TCP never came within {radius} m of {target}");
+}
+
+#[test]
+fn under_the_policy_the_tool_turns_down_so_the_descent_that_follows_is_sooner_done() {
+    let (model, mut exec) = setup();
+    let mut arm = Arm::new(&model);
+    let above = Point3::new(0.28, 0.38, 0.20);
+    let approach = || ExecutionPlan {
+        task_id: "transit".into(),
+        steps: vec![move_to(above.x, above.y, above.z, 0.01)],
+    };
+    let descent = || ExecutionPlan {
+        task_id: "transit-and-descent".into(),
+        steps: vec![
+            move_to(above.x, above.y, above.z, 0.05),
+            move_to(above.x, above.y, 0.03, 0.01),
+        ],
+    };
+    // Just outside the precision radius: what the policy made of the move.
+    let radius = exec.config.precision_radius + 0.01;
+    let mut measured = Vec::new();
+    for down in [false, true] {
+        exec.config.tool_down_in_free_space = down;
+        let (_, tilt) = arrival(&mut exec, &mut arm, approach(), above, radius);
+        let (outcome, took, _, _) = run_timed(&mut exec, &mut arm, &HOME, descent());
+        assert_eq!(outcome, TaskOutcome::Succeeded);
+        measured.push((tilt, took));
+    }
+    let [(free_tilt, free), (down_tilt, down)] = measured[..] else {
+        unreachable!()
+    };
+    assert!(
+        down_tilt < 0.5 * free_tilt,
+        "tilt on arrival {down_tilt:.3} rad with the correction, {free_tilt:.3} without"
+    );
+    assert!(
+        down < free,
+        "transit and descent {down:.3} s with it, {free:.3} s without"
     );
 }

@@ -486,4 +486,24 @@ fn the_sim_scenes_plan_and_validate() {
     }
     // Over the 0.20 m pillar the travel height rises to 0.27 m.
     assert!((planner.travel_height(&obstacle) - 0.27).abs() < 1e-9);
+    // The waypoints at travel height are passed through within what it spares above the
+    // height that clears every object: 0.20 m over 4 cm blocks and 8 cm bins spares the
+    // most blending allows; 0.27 m over the pillar spares under a centimetre, so those
+    // waypoints are reached like any other.
+    let instruction = "put the red block in the blue bin";
+    for (scene, blend) in [(&default, 0.05), (&obstacle, 0.01)] {
+        let plan = planner.plan(instruction, scene).unwrap();
+        let at_travel: Vec<f64> = plan
+            .subgoals
+            .iter()
+            .filter(|s| s.action_type == ActionType::MoveCart && s.position[2] > 0.19)
+            .map(|s| s.tolerance)
+            .collect();
+        assert_eq!(at_travel, vec![blend; 4], "{instruction}");
+        let low = plan
+            .subgoals
+            .iter()
+            .filter(|s| s.action_type == ActionType::MoveCart && s.position[2] < 0.19);
+        assert!(low.clone().count() == 2 && low.clone().all(|s| s.tolerance == 0.01));
+    }
 }

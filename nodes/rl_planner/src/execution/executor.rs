@@ -5,8 +5,9 @@ use arm_model::{ArmKinematics, JointVector, RobotModel, ARM_DOF};
 use nalgebra::Point3;
 use serde::Deserialize;
 
+use super::joint_move::JointMove;
 use super::plan::{ExecutionPlan, PlannedStep};
-use super::precision::{scale_to_limits, PrecisionServo};
+use super::precision::{add_within_limits, scale_to_limits, PrecisionServo};
 use crate::policy::{observation, ActorCritic};
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -30,6 +31,9 @@ pub struct ExecutionConfig {
     /// A move_cart followed by another move_cart ends as soon as the TCP is within
     /// tolerance, without coming to rest there.
     pub blend_waypoints: bool,
+    /// Under the reach policy, the precision servo turns the tool towards straight down
+    /// without moving the TCP, so the vertical move that follows starts with it down.
+    pub tool_down_in_free_space: bool,
     /// Largest change of a commanded joint velocity per second (rad/s²): the training
     /// model's limit; 0 turns it off.
     pub acceleration_limit: f64,
@@ -44,7 +48,11 @@ pub struct ExecutionConfig {
     pub gripper_settle: f64,
     /// A closed gripper whose fingers are nearer than this to closed holds nothing (m).
     pub empty_grasp_gap: f64,
-    /// move_home: joint-space gain (1/s) and the end tolerance (rad).
+    /// Largest change of the joint acceleration per second on joint-space moves
+    /// (rad/s³); their acceleration is `acceleration_limit`.
+    pub jerk_limit: f64,
+    /// move_home follows a time-optimal joint trajectory to HOME: the position correction
+    /// gain while tracking it (1/s), and the end tolerance (rad).
     pub home_gain: f64,
     pub home_tolerance: f64,
 }
@@ -56,9 +64,10 @@ impl Default for ExecutionConfig {
             precision: PrecisionServo::default(),
             stall_timeout: 0.5,
             stall_progress: 0.005,
-            vertical_move_radius: 0.02,
+            vertical_move_radius: 0.05,
             settle_speed: 0.05,
             blend_waypoints: true,
+            tool_down_in_free_space: true,
             acceleration_limit: arm_model::DEFAULT_ACCELERATION_LIMIT,
             move_timeout: 10.0,
             feedback_timeout: 0.2,
@@ -66,7 +75,9 @@ impl Default for ExecutionConfig {
             finger_still: 2e-4,
             gripper_settle: 0.15,
             empty_grasp_gap: 0.003,
-            home_gain: 2.0,
+            // The acceleration may swing fully in one control period at 60 Hz.
+            jerk_limit: arm_model::DEFAULT_ACCELERATION_LIMIT * 60.0,
+            home_gain: 5.0,
             home_tolerance: 0.01,
         }
     }
@@ -140,6 +151,10 @@ enum StepState {
         since: f64,
         last_fingers: Vec<f64>,
         still_since: f64,
+    },
+    Homing {
+        since: f64,
+        trajectory: Box<JointMove>,
     },
 }
 
@@ -385,6 +400,22 @@ impl SubgoalExecutor {
                             still_since: now,
                         };
                     }
+                    PlannedStep::MoveHome { speed_scale } => {
+                        let trajectory = match self.home_trajectory(&fb, *speed_scale, now) {
+                            Ok(t) => t,
+                            Err(e) => {
+                                return self.fail(format!("sub-goal {}: {e}", index + 1), now)
+                            }
+                        };
+                        let t = self.task.as_mut().expect("task");
+                        t.state = StepState::Homing {
+                            since: now,
+                            trajectory: Box::new(trajectory),
+                        };
+                        let mut rest = self.step(now);
+                        tick.events.append(&mut rest.events);
+                        tick.velocity = rest.velocity;
+                    }
                     _ => {
                         // A vertical move (the approach to a grasp, a lift, lowering into
                         // a bin) runs near objects: straight, tool vertical, in the precision
@@ -454,7 +485,7 @@ impl SubgoalExecutor {
                 let pass_through = self.config.blend_waypoints
                     && matches!(
                         self.task.as_ref().and_then(|t| t.plan.steps.get(index + 1)),
-                        Some(PlannedStep::MoveCart { .. })
+                        Some(PlannedStep::MoveCart { .. } | PlannedStep::MoveHome { .. })
                     );
                 if d < *tolerance && (pass_through || max_abs(&fb.qdot) < self.config.settle_speed)
                 {
@@ -469,22 +500,39 @@ impl SubgoalExecutor {
                         .command(&self.kinematics, &fb.q, target)
                 } else {
                     let obs = observation(&fb.q, &fb.qdot, &tcp, target);
-                    match self.policy.act(&obs) {
-                        Ok(a) => std::array::from_fn(|i| {
-                            if Some(i) == self.roll_joint {
-                                0.0
-                            } else {
-                                a[i] as f64 * self.velocity_limits[i]
-                            }
-                        }),
+                    let a = match self.policy.act(&obs) {
+                        Ok(a) => a,
                         Err(e) => return self.fail(format!("policy: {e}"), now),
+                    };
+                    let keep = |i: usize, v: f64| if Some(i) == self.roll_joint { 0.0 } else { v };
+                    let policy = scale_to_limits(
+                        &std::array::from_fn(|i| keep(i, a[i] as f64 * self.velocity_limits[i])),
+                        &self.velocity_limits,
+                        *speed_scale,
+                    );
+                    if self.config.tool_down_in_free_space {
+                        // Only with the speed the policy leaves free: the transit is not slowed.
+                        let down = self
+                            .config
+                            .precision
+                            .turn_tool_down(&self.kinematics, &fb.q);
+                        add_within_limits(
+                            &policy,
+                            &std::array::from_fn(|i| keep(i, down[i])),
+                            &self.velocity_limits,
+                            *speed_scale,
+                        )
+                    } else {
+                        policy
                     }
                 };
                 tick.velocity = Some(scale_to_limits(&v, &self.velocity_limits, *speed_scale));
             }
-            (PlannedStep::MoveHome { speed_scale }, StepState::Moving { since, .. }) => {
+            (PlannedStep::MoveHome { .. }, StepState::Homing { since, trajectory }) => {
+                let t = now - since;
                 let err: JointVector = std::array::from_fn(|i| HOME[i] - fb.q[i]);
-                if max_abs(&err) < self.config.home_tolerance
+                if t >= trajectory.duration
+                    && max_abs(&err) < self.config.home_tolerance
                     && max_abs(&fb.qdot) < self.config.settle_speed
                 {
                     return self.advance(now);
@@ -499,8 +547,11 @@ impl SubgoalExecutor {
                         now,
                     );
                 }
-                let v = err.map(|e| e * self.config.home_gain);
-                tick.velocity = Some(scale_to_limits(&v, &self.velocity_limits, *speed_scale));
+                let (q_ref, v_ref) = trajectory.sample(t);
+                let v: JointVector = std::array::from_fn(|i| {
+                    v_ref[i] + self.config.home_gain * (q_ref[i] - fb.q[i])
+                });
+                tick.velocity = Some(scale_to_limits(&v, &self.velocity_limits, 1.0));
             }
             (
                 PlannedStep::Gripper { close },
@@ -549,12 +600,44 @@ impl SubgoalExecutor {
                     still_since,
                 };
             }
-            (PlannedStep::Gripper { .. }, StepState::Moving { .. })
-            | (_, StepState::Gripping { .. }) => {
+            (
+                PlannedStep::Gripper { .. } | PlannedStep::MoveHome { .. },
+                StepState::Moving { .. },
+            )
+            | (_, StepState::Gripping { .. } | StepState::Homing { .. }) => {
                 unreachable!("a step's state matches its kind")
             }
         }
         tick
+    }
+
+    /// The time-optimal joint trajectory home from the arm's state: it starts at the
+    /// velocity last commanded (a blended waypoint hands over in motion), at `speed_scale`
+    /// of the joint velocity limits.
+    fn home_trajectory(
+        &self,
+        fb: &JointFeedback,
+        speed_scale: f64,
+        now: f64,
+    ) -> Result<JointMove, super::joint_move::JointMoveError> {
+        let velocity = match self.last_command {
+            Some((v, at)) if now - at <= self.config.feedback_timeout => v,
+            _ => [0.0; ARM_DOF],
+        };
+        let acceleration = if self.config.acceleration_limit > 0.0 {
+            self.config.acceleration_limit
+        } else {
+            arm_model::DEFAULT_ACCELERATION_LIMIT
+        };
+        let vmax: JointVector = std::array::from_fn(|i| self.velocity_limits[i] * speed_scale);
+        JointMove::from_motion(
+            fb.q,
+            velocity,
+            HOME,
+            &vmax,
+            acceleration,
+            self.config.jerk_limit,
+        )
     }
 
     fn advance(&mut self, now: f64) -> ExecutorTick {

@@ -5,6 +5,7 @@
 
 pub mod executor;
 pub mod handover;
+pub mod joint_move;
 pub mod plan;
 pub mod precision;
 pub mod preview;
@@ -13,6 +14,7 @@ pub use executor::{
     ExecutionConfig, ExecutorTick, JointFeedback, StatusEvent, SubgoalExecutor, TaskOutcome,
 };
 pub use handover::TakenTasks;
+pub use joint_move::{JointMove, JointMoveError};
 pub use plan::{ExecutionPlan, PlanChecker, PlanError, PlannedStep};
 pub use precision::PrecisionServo;
 pub use preview::{MotionPreview, PredictedContact, PreviewOutcome};

@@ -14,8 +14,14 @@ pub struct PrecisionServo {
     pub gain: f64,
     /// Fastest commanded TCP speed (m/s).
     pub max_speed: f64,
+    /// The commanded TCP speed never exceeds what stops the TCP at the target at this
+    /// deceleration (m/s²): fast on a long vertical move, gentle where it ends.
+    pub deceleration: f64,
     /// Angular gain (1/s) turning the tool axis to straight down; 0 leaves it free.
     pub orientation_gain: f64,
+    /// The tool's turning rate never exceeds what stops it straight down at this angular
+    /// deceleration (rad/s²).
+    pub angular_deceleration: f64,
     /// Damping λ of J·Jᵀ + λ²I near singularities.
     pub damping: f64,
 }
@@ -23,9 +29,11 @@ pub struct PrecisionServo {
 impl Default for PrecisionServo {
     fn default() -> Self {
         PrecisionServo {
-            gain: 4.0,
-            max_speed: 0.15,
-            orientation_gain: 3.0,
+            gain: 20.0,
+            max_speed: 0.8,
+            deceleration: 2.0,
+            orientation_gain: 20.0,
+            angular_deceleration: 10.0,
             damping: 0.03,
         }
     }
@@ -41,13 +49,50 @@ impl PrecisionServo {
     ) -> JointVector {
         let pose = kinematics.tcp_pose(q);
         let tcp = Point3::from(pose.translation.vector);
-        let mut v = (target - tcp) * self.gain;
-        if v.norm() > self.max_speed {
-            v *= self.max_speed / v.norm();
-        }
+        let error = target - tcp;
+        let distance = error.norm();
+        let speed = (self.gain * distance)
+            .min(self.max_speed)
+            .min((2.0 * self.deceleration * distance).sqrt());
+        let v = if distance > 0.0 {
+            error * (speed / distance)
+        } else {
+            Vector3::zeros()
+        };
+        self.joint_rates(kinematics, q, v, self.tool_down_rate(&pose))
+    }
+
+    /// Joint velocities that turn the tool towards straight down and leave the TCP where
+    /// it is: added to the reach policy's command in free space, so that a move ends with
+    /// the tool ready for the vertical move that follows (the policy leaves it free).
+    pub fn turn_tool_down(&self, kinematics: &ArmKinematics, q: &JointVector) -> JointVector {
+        let pose = kinematics.tcp_pose(q);
+        self.joint_rates(kinematics, q, Vector3::zeros(), self.tool_down_rate(&pose))
+    }
+
+    /// Angular velocity turning the tool axis to straight down, perpendicular to the axis
+    /// so the rotation about it (yaw) stays as it is.
+    fn tool_down_rate(&self, pose: &nalgebra::Isometry3<f64>) -> Vector3<f64> {
         let tool_z = pose.rotation * Vector3::z();
-        // Perpendicular to the tool axis, so the rotation about it (yaw) stays as it is.
-        let w = tool_z.cross(&-Vector3::z()) * self.orientation_gain;
+        let axis = tool_z.cross(&-Vector3::z());
+        let tilt = tool_z.angle(&-Vector3::z());
+        let rate =
+            (self.orientation_gain * tilt).min((2.0 * self.angular_deceleration * tilt).sqrt());
+        if axis.norm() > 1e-12 {
+            axis * (rate / axis.norm())
+        } else {
+            Vector3::zeros()
+        }
+    }
+
+    /// Damped least squares: joint rates for the TCP twist (v, w).
+    fn joint_rates(
+        &self,
+        kinematics: &ArmKinematics,
+        q: &JointVector,
+        v: Vector3<f64>,
+        w: Vector3<f64>,
+    ) -> JointVector {
         let twist = Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z);
         let j = kinematics.tcp_jacobian(q);
         let jjt = j * j.transpose() + Matrix6::identity() * (self.damping * self.damping);
@@ -69,5 +114,59 @@ pub fn scale_to_limits(v: &JointVector, limits: &JointVector, fraction: f64) -> 
         v.map(|x| x / worst)
     } else {
         *v
+    }
+}
+
+/// `base + α·extra` with the largest α in [0, 1] that keeps every joint within `fraction`
+/// of its limit, when `base` is within it: the extra motion uses only the speed `base`
+/// leaves free.
+pub fn add_within_limits(
+    base: &JointVector,
+    extra: &JointVector,
+    limits: &JointVector,
+    fraction: f64,
+) -> JointVector {
+    let alpha = (0..ARM_DOF)
+        .map(|i| {
+            let limit = limits[i] * fraction;
+            // The room left before +limit (extra positive) or -limit (extra negative).
+            if extra[i] > 0.0 {
+                (limit - base[i]) / extra[i]
+            } else if extra[i] < 0.0 {
+                (limit + base[i]) / -extra[i]
+            } else {
+                f64::INFINITY
+            }
+        })
+        .fold(1.0, f64::min)
+        .max(0.0);
+    std::array::from_fn(|i| base[i] + alpha * extra[i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn extra_motion_uses_only_the_speed_the_base_leaves_free() {
+        let limits = [1.0; ARM_DOF];
+        let base = [0.9, -0.9, 0.0, 0.5, 0.0, 0.0];
+        // Joint 0 has 0.1 left upwards: the extra is scaled to fit it, and the base is kept.
+        let extra = [0.2, 0.0, 0.4, 0.0, 0.0, 0.0];
+        let v = add_within_limits(&base, &extra, &limits, 1.0);
+        assert!(
+            (v[0] - 1.0).abs() < 1e-12 && (v[2] - 0.2).abs() < 1e-12,
+            "{v:?}"
+        );
+        assert_eq!((v[1], v[3]), (-0.9, 0.5));
+        // Against the base's direction there is up to twice the limit of room.
+        let v = add_within_limits(&base, &[-0.5, 0.5, 0.0, 0.0, 0.0, 0.0], &limits, 1.0);
+        assert!(
+            (v[0] - 0.4).abs() < 1e-12 && (v[1] + 0.4).abs() < 1e-12,
+            "{v:?}"
+        );
+        // No room at all: the base alone; at half speed the limit is halved.
+        let v = add_within_limits(&[0.5; ARM_DOF], &[0.1; ARM_DOF], &limits, 0.5);
+        assert_eq!(v, [0.5; ARM_DOF]);
     }
 }

@@ -38,8 +38,9 @@ pub use planner::OfflinePlanner;
 /// bound keeps the parser's work trivially small.
 pub const MAX_INSTRUCTION_CHARS: usize = 500;
 
-/// Speed of the short vertical moves near objects (transit uses the default).
-const FINE_SPEED: f64 = 0.25;
+/// Largest success radius of the waypoints at travel height, which the arm passes through
+/// rather than stops at (m); see `OfflinePlanner::blend_tolerance`.
+const BLEND_TOLERANCE: f64 = 0.05;
 
 /// Where a block goes.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]

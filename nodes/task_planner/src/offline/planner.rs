@@ -122,6 +122,7 @@ impl OfflinePlanner {
             .map_err(|e| InstructionError::InvalidScene(e.to_string()))?;
         let l = &self.limits;
         let travel_z = self.travel_height(scene);
+        let blend = self.blend_tolerance(scene, travel_z);
         let table_z = scene.table_top().unwrap_or(l.table_z);
         // Where blocks are as the plan moves them, so later placements avoid earlier ones.
         let mut at: Vec<(&SceneObject, [f64; 3])> =
@@ -166,16 +167,15 @@ impl OfflinePlanner {
             let over = [spot[0], spot[1], travel_z];
             let release = [spot[0], spot[1], release_z];
             steps.extend([
-                Subgoal::move_cart(format!("above {name}"), above),
-                Subgoal::move_cart(format!("grasp {name}"), grasp).with_speed(FINE_SPEED),
+                Subgoal::move_cart(format!("above {name}"), above).with_tolerance(blend),
+                Subgoal::move_cart(format!("grasp {name}"), grasp),
                 Subgoal::close_gripper(name.clone(), grasp),
-                Subgoal::move_cart(format!("lift {name}"), above).with_speed(FINE_SPEED),
-                Subgoal::move_cart(format!("above {dest_name}"), over),
-                Subgoal::move_cart(format!("lower {name} to {dest_name}"), release)
-                    .with_speed(FINE_SPEED),
+                Subgoal::move_cart(format!("lift {name}"), above).with_tolerance(blend),
+                Subgoal::move_cart(format!("above {dest_name}"), over).with_tolerance(blend),
+                Subgoal::move_cart(format!("lower {name} to {dest_name}"), release),
                 Subgoal::open_gripper(format!("release {name} at {dest_name}"), release),
                 Subgoal::move_cart(format!("retreat above {dest_name}"), over)
-                    .with_speed(FINE_SPEED),
+                    .with_tolerance(blend),
             ]);
             let rest_z = match &a.destination {
                 Destination::Bin(id) => scene.object(id).map_or(table_z, |b| b.bottom_z()),
@@ -185,8 +185,10 @@ impl OfflinePlanner {
         }
         steps.push(Subgoal::move_home());
         // 0.1 mm is far below any tolerance and keeps plans (and few-shot JSON) readable.
+        let round = |v: f64| (v * 1e4).round() / 1e4;
         for s in &mut steps {
-            s.position = s.position.map(|v| (v * 1e4).round() / 1e4);
+            s.position = s.position.map(round);
+            s.tolerance = round(s.tolerance);
         }
         let plan = Plan::new(steps);
         validate(&plan, scene, l).map_err(InstructionError::Unsafe)?;
@@ -196,15 +198,31 @@ impl OfflinePlanner {
     /// Height for sideways moves: the approach height, raised to clear the tallest object with
     /// a block hanging from the gripper. Rounded up to the centimetre for readable plans.
     pub fn travel_height(&self, scene: &Scene) -> f64 {
+        let needed = self
+            .clearance_height(scene)
+            .max(self.limits.approach_height);
+        (needed * 100.0 - 1e-9).ceil() / 100.0
+    }
+
+    /// The lowest TCP height that clears every object but the table by the obstacle
+    /// clearance, with a block hanging from the gripper.
+    fn clearance_height(&self, scene: &Scene) -> f64 {
         let l = &self.limits;
         let hang = scene.blocks().map(|b| b.size[2]).fold(0.0, f64::max);
-        let needed = scene
+        scene
             .objects
             .iter()
             .filter(|o| o.kind != ObjectKind::Table)
             .map(|o| o.top_z() + l.obstacle_clearance + hang + 0.01)
-            .fold(l.approach_height, f64::max);
-        (needed * 100.0 - 1e-9).ceil() / 100.0
+            .fold(0.0, f64::max)
+    }
+
+    /// Success radius of the waypoints at travel height, which the arm passes through: as
+    /// much as the travel height has to spare above the clearance height, so that cutting
+    /// the corner never takes the arm lower than that; at most [`BLEND_TOLERANCE`].
+    fn blend_tolerance(&self, scene: &Scene, travel_z: f64) -> f64 {
+        (travel_z - self.clearance_height(scene))
+            .clamp(arm_cell::task::DEFAULT_TOLERANCE, BLEND_TOLERANCE)
     }
 
     /// A spot on the table for block `k`: free of bins, obstacles and other blocks (where the
