@@ -19,8 +19,8 @@ pub struct JointMoveConfig {
     /// Joint acceleration (rad/s²): the kinematic training model's limit.
     pub acceleration: f64,
     /// Joint jerk (rad/s³): full acceleration is reached in acceleration / jerk seconds.
-    /// The default allows the executor's own: acceleration may swing fully in one control
-    /// period, so the baseline is not handicapped against fusion.
+    /// The default is the executor's own (`ExecutionConfig::jerk_limit`), so the baseline
+    /// is not handicapped against fusion.
     pub jerk: f64,
     /// Position correction gain while tracking (1/s).
     pub tracking_gain: f64,
@@ -32,10 +32,11 @@ pub struct JointMoveConfig {
 
 impl Default for JointMoveConfig {
     fn default() -> Self {
+        let executor = ExecutionConfig::default();
         JointMoveConfig {
             velocity_fraction: 1.0,
-            acceleration: arm_model::DEFAULT_ACCELERATION_LIMIT,
-            jerk: arm_model::DEFAULT_ACCELERATION_LIMIT / crate::trial::CONTROL_DT,
+            acceleration: executor.acceleration_limit,
+            jerk: executor.jerk_limit,
             tracking_gain: 5.0,
             tolerance: 1e-3,
             overtime: 1.5,
