@@ -15,10 +15,6 @@ from rclpy.node import Node
 from rclpy.qos import (QoSProfile, ReliabilityPolicy, DurabilityPolicy, HistoryPolicy,
                        qos_profile_sensor_data)
 
-# How long a client gives the server, after its endpoints are visible, to discover the
-# client's own: see cmd_params.
-DISCOVERY_SETTLE = 1.0
-
 
 def out(obj):
     print(json.dumps(obj), flush=True)
@@ -196,10 +192,6 @@ def cmd_params(node, a):
     if not client.wait_for_services(timeout_sec=a.timeout):
         out({"error": "parameter services not available"})
         return 2
-    # wait_for_services sees the server's endpoints from this side only; the server's
-    # response writer may not have matched this client's reader yet, and a response written
-    # before that is lost (rustdds does not wait for the match as rmw_fastrtps' servers do).
-    spin_until(node, lambda: False, DISCOVERY_SETTLE)
 
     def call(fut):
         rclpy.spin_until_future_complete(node, fut, timeout_sec=a.timeout)

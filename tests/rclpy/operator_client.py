@@ -89,11 +89,6 @@ def main():
         if not c.wait_for_service(timeout_sec=60.0):
             out({"k": "error", "msg": f"no {name} service"})
             return 1
-    # The waits above see the servers' endpoints from this side only: a server whose
-    # response writer has not matched this client's reader yet loses its first response
-    # (rustdds does not wait for the match as rmw_fastrtps' servers do), so give discovery
-    # a second to finish both ways.
-    time.sleep(1.0)
     out({"k": "ready"})
 
     def send_goal(text, approval, plan_only):

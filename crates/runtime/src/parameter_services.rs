@@ -7,6 +7,7 @@
 //! as rclcpp does.
 
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use futures::StreamExt;
 use ros2_client::{
@@ -17,11 +18,32 @@ use ros2_client::{
         ListParametersRequest, ListParametersResponse, ListParametersResult,
         SetParametersAtomicallyResponse, SetParametersRequest, SetParametersResponse,
     },
+    request_id::RmwRequestId,
+    service::RESPONSE_MATCH_TIMEOUT,
     Name, Node, Publisher, Server, ServiceMapping, ServiceTypeName,
 };
 
 use crate::parameters::{ParamError, ParamType, ParamValue, ParameterSet};
 use crate::qos;
+
+/// Answers once the requester's response reader is matched (or after
+/// `RESPONSE_MATCH_TIMEOUT`): a response written before that is lost, and a client's first
+/// request can come before this node has processed the discovery of its reader.
+/// ros2-client's `send_response` waits so but blocks; this runs on the executor that also
+/// runs the spinner that records the match, so it waits on a timer.
+async fn respond<Req, Resp>(server: &Server<Req, Resp>, id: RmwRequestId, response: Resp)
+where
+    Req: ros2_client::Message + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    let start = Instant::now();
+    while !server.is_requester_matched(&id) && start.elapsed() < RESPONSE_MATCH_TIMEOUT {
+        smol::Timer::after(Duration::from_millis(1)).await;
+    }
+    if let Err(e) = server.async_send_response(id, response).await {
+        tracing::warn!("a parameter service's response was not sent: {e:?}");
+    }
+}
 
 /// A change accepted through the services, for the node to act on.
 #[derive(Debug, Clone, PartialEq)]
@@ -104,27 +126,27 @@ impl ParameterServices {
             futures::select! {
                 r = list.select_next_some() => if let Ok((id, req)) = r {
                     let result = self.with_params(|p| list_names(p, &req));
-                    let _ = self.list.async_send_response(id, ListParametersResponse { result }).await;
+                    respond(&self.list, id, ListParametersResponse { result }).await;
                 },
                 r = get.select_next_some() => if let Ok((id, req)) = r {
                     let values = self.with_params(|p| req.names.iter().map(|n| p.value(n).map(to_raw).unwrap_or_else(not_set)).collect());
-                    let _ = self.get.async_send_response(id, GetParametersResponse { values }).await;
+                    respond(&self.get, id, GetParametersResponse { values }).await;
                 },
                 r = types.select_next_some() => if let Ok((id, req)) = r {
                     let values = self.with_params(|p| req.names.iter().map(|n| p.value(n).map(|v| type_code(v.param_type())).unwrap_or(0)).collect());
-                    let _ = self.types.async_send_response(id, GetParameterTypesResponse { values }).await;
+                    respond(&self.types, id, GetParameterTypesResponse { values }).await;
                 },
                 r = set.select_next_some() => if let Ok((id, req)) = r {
                     let results = req.parameter.iter().map(|p| self.set_one(p)).map(result_msg).collect();
-                    let _ = self.set.async_send_response(id, SetParametersResponse { results }).await;
+                    respond(&self.set, id, SetParametersResponse { results }).await;
                 },
                 r = set_atomically.select_next_some() => if let Ok((id, req)) = r {
                     let result = result_msg(self.set_all(&req.parameter));
-                    let _ = self.set_atomically.async_send_response(id, SetParametersAtomicallyResponse { result }).await;
+                    respond(&self.set_atomically, id, SetParametersAtomicallyResponse { result }).await;
                 },
                 r = describe.select_next_some() => if let Ok((id, req)) = r {
                     let values = self.with_params(|p| req.names.iter().map(|n| describe_one(p, n)).collect());
-                    let _ = self.describe.async_send_response(id, DescribeParametersResponse { values }).await;
+                    respond(&self.describe, id, DescribeParametersResponse { values }).await;
                 },
                 complete => break,
             }

@@ -1,0 +1,225 @@
+//! A service's first response reaches a client whose response reader the server has not
+//! matched yet. The bug: an rclpy client's first call right after the graph started
+//! sometimes got no answer (a goal response, a parameter service's response): the client
+//! sends as soon as it has matched the server's request reader, a rustdds server can take
+//! the request before it has processed the discovery of the client's response reader, and
+//! its volatile response writer dropped a response written before that match.
+//! rmw_fastrtps' servers wait for the match; ours now do too (vendor/README.md).
+//!
+//! The client here is raw DDS in this process, so the order is not left to chance: it
+//! announces its request writer, sends the request once the server's reader has matched
+//! it, and only then creates its response reader. The request names that reader as
+//! rmw_fastrtps' clients name theirs (the related sample identity). Without the wait the
+//! response never arrives; the test also checks that it was written (its source
+//! timestamp, the same clock) after the client's reader existed.
+
+mod support;
+
+use std::time::{Duration, Instant};
+
+use arm_planner_runtime::ros2_client::dds::rustdds::{
+    self,
+    no_key::{DataReader, DataWriter},
+    policy, DataWriterStatus, QosPolicies, QosPolicyBuilder, RTPSEntity, SampleIdentity,
+    SequenceNumber, StatusEvented, Timestamp, TopicKind, WriteOptionsBuilder, GUID,
+};
+use arm_planner_runtime::{DiscoveryConfig, DiscoveryRange};
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+use support::domain;
+use support::graph::node;
+
+/// How long after the request the client creates its response reader: well past the
+/// moment an unwaiting server has answered.
+const READER_DELAY: Duration = Duration::from_millis(300);
+
+/// RTPS entity kind of a user-defined reader of a topic without a key.
+const READER_NO_KEY: u8 = 0x04;
+
+#[derive(Serialize)]
+struct TriggerRequest {
+    structure_needs_at_least_one_member: u8,
+}
+
+#[derive(Deserialize, Debug)]
+struct TriggerResponse {
+    success: bool,
+    message: String,
+}
+
+#[derive(Serialize)]
+struct ListParametersRequest {
+    prefixes: Vec<String>,
+    depth: u64,
+}
+
+#[derive(Deserialize, Debug)]
+struct ListParametersResponse {
+    // (Its `prefixes` follow; not read.)
+    names: Vec<String>,
+}
+
+fn services_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: rustdds::Duration::from_millis(100),
+        })
+        .durability(policy::Durability::Volatile)
+        .history(policy::History::KeepLast { depth: 10 })
+        .build()
+}
+
+/// Calls the service whose DDS topics are `rq/<service>Request` and `rr/<service>Reply`
+/// with the response reader created `READER_DELAY` after the request, and returns the
+/// response if one arrives within 5 s, with how long after the reader's creation it was
+/// written (negative: before).
+fn call_with_a_late_reader<Req: Serialize + 'static, Resp: DeserializeOwned + 'static>(
+    d: u16,
+    service: &str,
+    type_prefix: &str,
+    request: Req,
+) -> Option<(Resp, f64)> {
+    let context = DiscoveryConfig {
+        domain_id: d,
+        range: DiscoveryRange::Localhost,
+    }
+    .create_context(None)
+    .expect("a DDS participant");
+    let participant = context.domain_participant();
+    let qos = services_qos();
+    let rq = participant
+        .create_topic(
+            format!("rq/{service}Request"),
+            format!("{type_prefix}_Request_"),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .unwrap();
+    let rr = participant
+        .create_topic(
+            format!("rr/{service}Reply"),
+            format!("{type_prefix}_Response_"),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .unwrap();
+    let publisher = participant.create_publisher(&qos).unwrap();
+    let subscriber = participant.create_subscriber(&qos).unwrap();
+    let writer: DataWriter<Req> = publisher.create_datawriter_no_key_cdr(&rq, None).unwrap();
+    // The participant numbers its entities in order: the reader made next gets this id
+    // (the key after the writer's, the kind of a user-defined reader without a key).
+    let mut id = writer.guid().to_bytes();
+    let key = u32::from_be_bytes([0, id[12], id[13], id[14]]) + 1;
+    id[12..15].copy_from_slice(&key.to_be_bytes()[1..]);
+    id[15] = READER_NO_KEY;
+    let reader_guid = GUID::from_bytes(id);
+
+    let start = Instant::now();
+    let matched = loop {
+        if let Some(DataWriterStatus::PublicationMatched { .. }) = writer.try_recv_status() {
+            break true;
+        }
+        if start.elapsed() > Duration::from_secs(20) {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert!(
+        matched,
+        "the server's request reader never matched {service}'s request writer"
+    );
+
+    let options = WriteOptionsBuilder::new()
+        .related_sample_identity(SampleIdentity {
+            writer_guid: reader_guid,
+            sequence_number: SequenceNumber::from(1),
+        })
+        .build();
+    assert!(
+        writer.write_with_options(request, options).is_ok(),
+        "the request was not written"
+    );
+    // Acknowledged: the server has the request (its reader matched this writer, which
+    // can take until this participant's next discovery announcement).
+    let acked = writer.wait_for_acknowledgments(Duration::from_secs(20));
+    assert!(
+        matches!(acked, Ok(true)),
+        "the server did not acknowledge the request: {:?}",
+        acked.map_err(|_| ())
+    );
+    std::thread::sleep(READER_DELAY);
+    let reader_made = Timestamp::now();
+    let mut reader: DataReader<Resp> = subscriber.create_datareader_no_key_cdr(&rr, None).unwrap();
+    assert_eq!(
+        reader.guid(),
+        reader_guid,
+        "the response reader got another id than the request named"
+    );
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(5) {
+        if let Ok(Some(sample)) = reader.take_next_sample() {
+            let written = sample
+                .sample_info()
+                .source_timestamp()
+                .expect("a server's response carries its source timestamp");
+            let after = if written >= reader_made {
+                written.duration_since(reader_made).to_nanoseconds() as f64 * 1e-9
+            } else {
+                -(reader_made.duration_since(written).to_nanoseconds() as f64 * 1e-9)
+            };
+            return Some((sample.into_value(), after));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    None
+}
+
+#[test]
+fn a_service_answers_a_client_whose_response_reader_it_matches_after_the_request() {
+    let d = domain(125);
+    let _planner = node("task_planner", d, &["-p", "planner:=offline"]);
+    // task_planner's /stop: a Trigger served from its main loop (a blocking send).
+    let response: Option<(TriggerResponse, f64)> = call_with_a_late_reader(
+        d,
+        "stop",
+        "std_srvs::srv::dds_::Trigger",
+        TriggerRequest {
+            structure_needs_at_least_one_member: 0,
+        },
+    );
+    let (response, written_after) = response.expect("no response to /stop");
+    assert!(
+        written_after >= 0.0,
+        "/stop's response was written {:.3} s before the client's reader existed",
+        -written_after
+    );
+    assert!(
+        response.success && !response.message.is_empty(),
+        "/stop refused: {response:?}"
+    );
+}
+
+#[test]
+fn a_parameter_service_answers_a_client_whose_response_reader_it_matches_after_the_request() {
+    let d = domain(126);
+    let _planner = node("task_planner", d, &["-p", "planner:=offline"]);
+    // The parameter services run on the executor that also runs the spinner.
+    let response: Option<(ListParametersResponse, f64)> = call_with_a_late_reader(
+        d,
+        "task_planner/list_parameters",
+        "rcl_interfaces::srv::dds_::ListParameters",
+        ListParametersRequest {
+            prefixes: vec![],
+            depth: 0,
+        },
+    );
+    let (response, written_after) = response.expect("no response to list_parameters");
+    assert!(
+        written_after >= 0.0,
+        "list_parameters' response was written {:.3} s before the client's reader existed",
+        -written_after
+    );
+    assert!(
+        response.names.iter().any(|n| n == "planner"),
+        "task_planner's parameters, without `planner`: {response:?}"
+    );
+}
