@@ -593,3 +593,58 @@ fn under_the_policy_the_tool_turns_down_so_the_descent_that_follows_is_sooner_do
         "transit and descent {down:.3} s with it, {free:.3} s without"
     );
 }
+
+#[test]
+fn under_the_policy_the_transit_runs_at_a_joints_speed_limit_and_arrives_sooner() {
+    let (model, mut exec) = setup();
+    let mut arm = Arm::new(&model);
+    let above = Point3::new(0.28, 0.38, 0.20);
+    let approach = || ExecutionPlan {
+        task_id: "transit".into(),
+        steps: vec![move_to(above.x, above.y, above.z, 0.01)],
+    };
+    let limits = model.arm_limits().map(|l| l.velocity);
+    let radius = exec.config.precision_radius + 0.01;
+    let mut arrivals = Vec::new();
+    for full in [false, true] {
+        exec.config.policy_at_full_speed = full;
+        let (t, _) = arrival(&mut exec, &mut arm, approach(), above, radius);
+        arrivals.push(t);
+    }
+    assert!(
+        arrivals[1] < 0.97 * arrivals[0],
+        "at the precision radius after {:.3} s at full speed, {:.3} s at the policy's own",
+        arrivals[1],
+        arrivals[0]
+    );
+    // On the way, the leading joint is commanded at its limit (where the acceleration
+    // limit lets the command get there): on average far nearer to it than the policy alone.
+    let mut lead = Vec::new();
+    for full in [false, true] {
+        exec.config.policy_at_full_speed = full;
+        arm.reset(&HOME).unwrap();
+        let mut t = 0.0;
+        exec.submit(approach(), t);
+        let mut ratios = Vec::new();
+        while (arm.tcp_position() - above).norm() > radius && t < 5.0 {
+            exec.on_feedback(feedback(&arm, &[], t));
+            let v = exec.tick(t).velocity.unwrap_or([0.0; ARM_DOF]);
+            ratios.push(
+                (0..ARM_DOF)
+                    .map(|i| v[i].abs() / limits[i])
+                    .fold(0.0, f64::max),
+            );
+            arm.advance(&v, DT);
+            t += DT;
+        }
+        exec.cancel("measured", t);
+        lead.push(ratios.iter().sum::<f64>() / ratios.len() as f64);
+    }
+    eprintln!("mean lead ratio {lead:?}");
+    assert!(
+        lead[1] > 0.9 && lead[1] > lead[0] + 0.05,
+        "the leading joint at {:.2} of its limit on average at full speed, {:.2} at the policy's own",
+        lead[1],
+        lead[0]
+    );
+}
