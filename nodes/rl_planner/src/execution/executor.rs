@@ -7,7 +7,7 @@ use serde::Deserialize;
 
 use super::joint_move::JointMove;
 use super::plan::{ExecutionPlan, PlannedStep};
-use super::precision::{add_within_limits, at_full_speed, scale_to_limits, PrecisionServo};
+use super::precision::{add_within_limits, scale_to_limits, PrecisionServo};
 use crate::policy::{observation, ActorCritic};
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -34,11 +34,6 @@ pub struct ExecutionConfig {
     /// Under the reach policy, the precision servo turns the tool towards straight down
     /// without moving the TCP, so the vertical move that follows starts with it down.
     pub tool_down_in_free_space: bool,
-    /// The reach policy's command is scaled up, its direction kept, to the joints' speed
-    /// limit or the TCP speed from which the precision servo's deceleration still meets
-    /// the servo at `precision_radius` ([`PrecisionServo::approach_speed`]): the policy,
-    /// trained without a time cost, leaves speed unused.
-    pub policy_at_full_speed: bool,
     /// Largest change of a commanded joint velocity per second (rad/s²): the training
     /// model's limit; 0 turns it off.
     pub acceleration_limit: f64,
@@ -73,7 +68,6 @@ impl Default for ExecutionConfig {
             settle_speed: 0.05,
             blend_waypoints: true,
             tool_down_in_free_space: true,
-            policy_at_full_speed: true,
             acceleration_limit: arm_model::DEFAULT_ACCELERATION_LIMIT,
             move_timeout: 10.0,
             feedback_timeout: 0.2,
@@ -516,32 +510,20 @@ impl SubgoalExecutor {
                         &self.velocity_limits,
                         *speed_scale,
                     );
-                    let down = if self.config.tool_down_in_free_space {
+                    if self.config.tool_down_in_free_space {
+                        // Only with the speed the policy leaves free: the transit is not slowed.
                         let down = self
                             .config
                             .precision
                             .turn_tool_down(&self.kinematics, &fb.q);
-                        std::array::from_fn(|i| keep(i, down[i]))
-                    } else {
-                        [0.0; ARM_DOF]
-                    };
-                    if self.config.policy_at_full_speed {
-                        let tcp_speed = self
-                            .config
-                            .precision
-                            .approach_speed(d, self.config.precision_radius);
-                        at_full_speed(
+                        add_within_limits(
                             &policy,
-                            &down,
-                            &self.kinematics,
-                            &fb.q,
-                            tcp_speed,
+                            &std::array::from_fn(|i| keep(i, down[i])),
                             &self.velocity_limits,
                             *speed_scale,
                         )
                     } else {
-                        // Only with the speed the policy leaves free: the transit is not slowed.
-                        add_within_limits(&policy, &down, &self.velocity_limits, *speed_scale)
+                        policy
                     }
                 };
                 tick.velocity = Some(scale_to_limits(&v, &self.velocity_limits, *speed_scale));

@@ -51,28 +51,15 @@ impl PrecisionServo {
         let tcp = Point3::from(pose.translation.vector);
         let error = target - tcp;
         let distance = error.norm();
-        let speed = self.speed_at(distance);
+        let speed = (self.gain * distance)
+            .min(self.max_speed)
+            .min((2.0 * self.deceleration * distance).sqrt());
         let v = if distance > 0.0 {
             error * (speed / distance)
         } else {
             Vector3::zeros()
         };
         self.joint_rates(kinematics, q, v, self.tool_down_rate(&pose))
-    }
-
-    /// The TCP speed this servo commands at `distance` from its target.
-    pub fn speed_at(&self, distance: f64) -> f64 {
-        (self.gain * distance)
-            .min(self.max_speed)
-            .min((2.0 * self.deceleration * distance).sqrt())
-    }
-
-    /// The fastest TCP speed at `distance` from a target from which this servo's
-    /// deceleration still brings the TCP to the servo's own speed at `radius` (where it
-    /// takes over): √(v(radius)² + 2·a·(distance − radius)).
-    pub fn approach_speed(&self, distance: f64, radius: f64) -> f64 {
-        let handover = self.speed_at(radius);
-        (handover * handover + 2.0 * self.deceleration * (distance - radius).max(0.0)).sqrt()
     }
 
     /// Joint velocities that turn the tool towards straight down and leave the TCP where
@@ -130,36 +117,6 @@ pub fn scale_to_limits(v: &JointVector, limits: &JointVector, fraction: f64) -> 
     }
 }
 
-/// `s·v + extra` with the largest s ≥ 1 that keeps every joint within `fraction` of its
-/// limit and the TCP's speed from `v` within `tcp_speed` (`extra` moves no TCP: the tool's
-/// turn): `v` is a reach policy's command, scaled up with its direction kept — the policy
-/// chooses the way, the executor the pace. Where even s = 1 leaves no room, `extra` gets
-/// what `v` leaves free ([`add_within_limits`]).
-pub fn at_full_speed(
-    v: &JointVector,
-    extra: &JointVector,
-    kinematics: &ArmKinematics,
-    q: &JointVector,
-    tcp_speed: f64,
-    limits: &JointVector,
-    fraction: f64,
-) -> JointVector {
-    // Per joint: −L ≤ s·v + e ≤ L, i.e. s ≤ (L − e·sign v) / |v|.
-    let by_limits = (0..ARM_DOF)
-        .filter(|&i| v[i] != 0.0)
-        .map(|i| (limits[i] * fraction - extra[i] * v[i].signum()) / v[i].abs())
-        .fold(f64::INFINITY, f64::min);
-    let j = kinematics.tcp_jacobian(q);
-    let linear = j.fixed_rows::<3>(0) * Vector6::from_column_slice(v);
-    let s = by_limits.min(tcp_speed / linear.norm());
-    let within = (0..ARM_DOF).all(|i| extra[i].abs() <= limits[i] * fraction);
-    if s.is_finite() && s >= 1.0 && within {
-        std::array::from_fn(|i| s * v[i] + extra[i])
-    } else {
-        add_within_limits(v, extra, limits, fraction)
-    }
-}
-
 /// `base + α·extra` with the largest α in [0, 1] that keeps every joint within `fraction`
 /// of its limit, when `base` is within it: the extra motion uses only the speed `base`
 /// leaves free.
@@ -211,87 +168,5 @@ mod tests {
         // No room at all: the base alone; at half speed the limit is halved.
         let v = add_within_limits(&[0.5; ARM_DOF], &[0.1; ARM_DOF], &limits, 0.5);
         assert_eq!(v, [0.5; ARM_DOF]);
-    }
-
-    fn kinematics() -> ArmKinematics {
-        let model =
-            arm_model::RobotModel::from_urdf_file(arm_cell::AssetRoot::locate().unwrap().urdf())
-                .unwrap();
-        ArmKinematics::new(&model)
-    }
-
-    #[test]
-    fn a_slow_policy_command_is_sped_up_to_a_joint_limit_with_its_direction_kept() {
-        let k = kinematics();
-        let q = arm_cell::HOME;
-        let limits = [2.0; ARM_DOF];
-        let policy = [0.3, -0.2, 0.1, 0.0, 0.05, 0.0];
-        let v = at_full_speed(&policy, &[0.0; ARM_DOF], &k, &q, 100.0, &limits, 1.0);
-        // Joint 0 leads: it reaches its limit, every other joint keeps its ratio to it.
-        assert!((v[0] - 2.0).abs() < 1e-9, "{v:?}");
-        for i in 1..ARM_DOF {
-            assert!((v[i] / v[0] - policy[i] / policy[0]).abs() < 1e-9, "{v:?}");
-        }
-        // At half speed the limit is halved.
-        let v = at_full_speed(&policy, &[0.0; ARM_DOF], &k, &q, 100.0, &limits, 0.5);
-        assert!((v[0] - 1.0).abs() < 1e-9, "{v:?}");
-    }
-
-    #[test]
-    fn near_the_target_the_tcp_speed_bounds_the_speed_up_and_a_fast_policy_is_not_slowed() {
-        let k = kinematics();
-        let q = arm_cell::HOME;
-        let limits = [2.0; ARM_DOF];
-        let policy = [0.3, -0.2, 0.1, 0.0, 0.05, 0.0];
-        let tcp_speed = |v: &JointVector| {
-            (k.tcp_jacobian(&q).fixed_rows::<3>(0) * Vector6::from_column_slice(v)).norm()
-        };
-        let allowed = tcp_speed(&policy) * 2.0;
-        let v = at_full_speed(&policy, &[0.0; ARM_DOF], &k, &q, allowed, &limits, 1.0);
-        assert!(
-            (tcp_speed(&v) - allowed).abs() < 1e-9 && v[0] < 2.0,
-            "{v:?}"
-        );
-        // A policy already faster than what is allowed keeps its own command.
-        let v = at_full_speed(
-            &policy,
-            &[0.0; ARM_DOF],
-            &k,
-            &q,
-            allowed / 4.0,
-            &limits,
-            1.0,
-        );
-        assert_eq!(v, policy);
-    }
-
-    #[test]
-    fn the_tools_turn_keeps_its_share_and_the_policy_takes_the_speed_that_is_left() {
-        let k = kinematics();
-        let q = arm_cell::HOME;
-        let limits = [2.0; ARM_DOF];
-        let policy = [0.3, -0.2, 0.1, 0.0, 0.05, 0.0];
-        let turn = [0.0, 0.0, 0.0, 0.5, 0.4, 0.0];
-        let v = at_full_speed(&policy, &turn, &k, &q, 100.0, &limits, 1.0);
-        assert!((v[0] - 2.0).abs() < 1e-9, "{v:?}");
-        let s = v[0] / policy[0];
-        for i in 0..ARM_DOF {
-            assert!((v[i] - (s * policy[i] + turn[i])).abs() < 1e-9, "{v:?}");
-            assert!(v[i].abs() <= 2.0 + 1e-9, "{v:?}");
-        }
-        // Joint 4 moves with the policy and the turn: its room is what the turn leaves.
-        let v = at_full_speed(
-            &[0.0, 0.0, 0.0, 0.0, 0.5, 0.0],
-            &turn,
-            &k,
-            &q,
-            100.0,
-            &limits,
-            1.0,
-        );
-        assert!(
-            (v[4] - 2.0).abs() < 1e-9 && (v[3] - 0.5).abs() < 1e-9,
-            "{v:?}"
-        );
     }
 }
