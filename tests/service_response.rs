@@ -70,14 +70,13 @@ fn services_qos() -> QosPolicies {
 
 /// Calls the service whose DDS topics are `rq/<service>Request` and `rr/<service>Reply`
 /// with the response reader created `READER_DELAY` after the request, and returns the
-/// response if one arrives within 5 s, with how long after the reader's creation it was
-/// written (negative: before).
+/// response; fails unless it arrives within 5 s, written after the reader existed.
 fn call_with_a_late_reader<Req: Serialize + 'static, Resp: DeserializeOwned + 'static>(
     d: u16,
     service: &str,
     type_prefix: &str,
     request: Req,
-) -> Option<(Resp, f64)> {
+) -> Resp {
     let context = DiscoveryConfig {
         domain_id: d,
         range: DiscoveryRange::Localhost,
@@ -161,16 +160,16 @@ fn call_with_a_late_reader<Req: Serialize + 'static, Resp: DeserializeOwned + 's
                 .sample_info()
                 .source_timestamp()
                 .expect("a server's response carries its source timestamp");
-            let after = if written >= reader_made {
-                written.duration_since(reader_made).to_nanoseconds() as f64 * 1e-9
-            } else {
-                -(reader_made.duration_since(written).to_nanoseconds() as f64 * 1e-9)
-            };
-            return Some((sample.into_value(), after));
+            assert!(
+                written >= reader_made,
+                "{service}'s response was written {:.3} s before the client's reader existed",
+                reader_made.duration_since(written).to_nanoseconds() as f64 * 1e-9
+            );
+            return sample.into_value();
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    None
+    panic!("no response to {service} within 5 s");
 }
 
 #[test]
@@ -178,19 +177,13 @@ fn a_service_answers_a_client_whose_response_reader_it_matches_after_the_request
     let d = domain(125);
     let _planner = node("task_planner", d, &["-p", "planner:=offline"]);
     // task_planner's /stop: a Trigger served from its main loop (a blocking send).
-    let response: Option<(TriggerResponse, f64)> = call_with_a_late_reader(
+    let response: TriggerResponse = call_with_a_late_reader(
         d,
         "stop",
         "std_srvs::srv::dds_::Trigger",
         TriggerRequest {
             structure_needs_at_least_one_member: 0,
         },
-    );
-    let (response, written_after) = response.expect("no response to /stop");
-    assert!(
-        written_after >= 0.0,
-        "/stop's response was written {:.3} s before the client's reader existed",
-        -written_after
     );
     assert!(
         response.success && !response.message.is_empty(),
@@ -203,7 +196,7 @@ fn a_parameter_service_answers_a_client_whose_response_reader_it_matches_after_t
     let d = domain(126);
     let _planner = node("task_planner", d, &["-p", "planner:=offline"]);
     // The parameter services run on the executor that also runs the spinner.
-    let response: Option<(ListParametersResponse, f64)> = call_with_a_late_reader(
+    let response: ListParametersResponse = call_with_a_late_reader(
         d,
         "task_planner/list_parameters",
         "rcl_interfaces::srv::dds_::ListParameters",
@@ -211,12 +204,6 @@ fn a_parameter_service_answers_a_client_whose_response_reader_it_matches_after_t
             prefixes: vec![],
             depth: 0,
         },
-    );
-    let (response, written_after) = response.expect("no response to list_parameters");
-    assert!(
-        written_after >= 0.0,
-        "list_parameters' response was written {:.3} s before the client's reader existed",
-        -written_after
     );
     assert!(
         response.names.iter().any(|n| n == "planner"),
