@@ -18,12 +18,11 @@ mod support;
 use std::time::{Duration, Instant};
 
 use arm_planner_runtime::ros2_client::dds::rustdds::{
-    self,
     no_key::{DataReader, DataWriter},
-    policy, DataWriterStatus, QosPolicies, QosPolicyBuilder, RTPSEntity, SampleIdentity,
-    SequenceNumber, StatusEvented, Timestamp, TopicKind, WriteOptionsBuilder, GUID,
+    DataWriterStatus, QosPolicies, RTPSEntity, SampleIdentity, SequenceNumber, StatusEvented,
+    Timestamp, TopicKind, WriteOptionsBuilder, GUID,
 };
-use arm_planner_runtime::{DiscoveryConfig, DiscoveryRange};
+use arm_planner_runtime::{qos, DiscoveryConfig, DiscoveryRange};
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use support::domain;
 use support::graph::node;
@@ -58,16 +57,6 @@ struct ListParametersResponse {
     names: Vec<String>,
 }
 
-fn services_qos() -> QosPolicies {
-    QosPolicyBuilder::new()
-        .reliability(policy::Reliability::Reliable {
-            max_blocking_time: rustdds::Duration::from_millis(100),
-        })
-        .durability(policy::Durability::Volatile)
-        .history(policy::History::KeepLast { depth: 10 })
-        .build()
-}
-
 /// Calls the service whose DDS topics are `rq/<service>Request` and `rr/<service>Reply`
 /// with the response reader created `READER_DELAY` after the request, and returns the
 /// response; fails unless it arrives within 5 s, written after the reader existed.
@@ -84,7 +73,8 @@ fn call_with_a_late_reader<Req: Serialize + 'static, Resp: DeserializeOwned + 's
     .create_context(None)
     .expect("a DDS participant");
     let participant = context.domain_participant();
-    let qos = services_qos();
+    // The services' QoS, as every node of the graph uses it.
+    let qos = QosPolicies::from(&qos::services());
     let rq = participant
         .create_topic(
             format!("rq/{service}Request"),
