@@ -111,7 +111,8 @@ impl ArmKinematics {
     }
 
     /// Damped-least-squares IK for a TCP position, optionally also aligning the TCP's z axis
-    /// with `options.tool_z` (the rotation about that axis stays free).
+    /// with `options.tool_z` (the rotation about that axis stays free unless
+    /// `options.tool_x` fixes it too).
     ///
     /// Every iterate is clamped into the joint limits, so a returned solution is always
     /// within them. The seed is tried first, so the solution tends to stay near it; if that
@@ -177,9 +178,12 @@ impl ArmKinematics {
             let e_pos = target.coords - tcp.translation.vector;
             // Rotation vector taking the tool axis onto the wanted one: its length is the
             // sine of the angle between them, zero when aligned.
-            let e_rot = match &o.tool_z {
-                Some(want) => (tcp.rotation * Vector3::z()).cross(want),
-                None => Vector3::zeros(),
+            // A whole orientation: the rotation vector still to go (the sum of the axes'
+            // cross products would count the rotation about one axis twice and overshoot).
+            let e_rot = match (&o.orientation, &o.tool_z) {
+                (Some(want), _) => (want * tcp.rotation.inverse()).scaled_axis(),
+                (None, Some(want)) => (tcp.rotation * Vector3::z()).cross(want),
+                (None, None) => Vector3::zeros(),
             };
             solution = IkSolution {
                 q,
@@ -191,7 +195,7 @@ impl ArmKinematics {
                 break;
             }
             let mut jac = jacobian_from_frames(&frames, &self.axes, &tcp.translation.vector);
-            if o.tool_z.is_none() {
+            if o.tool_z.is_none() && o.orientation.is_none() {
                 // Position-only: zero angular rows leave them out of the solve exactly
                 // (their block of J·Jᵀ + λ²I is λ²I and their error is zero).
                 jac.fixed_rows_mut::<3>(3).fill(0.0);
@@ -225,6 +229,20 @@ impl ArmKinematics {
     }
 }
 
+/// The tool's yaw: the heading of its x axis in the base frame's xy plane (rad, in
+/// (−π, π]). With the tool pointing down this is its rotation about the vertical, which
+/// sets where the fingers close and where the wrist's links are.
+pub fn tool_yaw(pose: &Isometry3<f64>) -> f64 {
+    let x = pose.rotation * Vector3::x();
+    x.y.atan2(x.x)
+}
+
+/// The smallest signed rotation about the vertical from yaw `from` to yaw `to` (rad, in
+/// [−π, π)).
+pub fn yaw_difference(to: f64, from: f64) -> f64 {
+    (to - from + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
 fn jacobian_from_frames(
     frames: &[Isometry3<f64>; ARM_DOF],
     axes: &[Unit<Vector3<f64>>; ARM_DOF],
@@ -255,6 +273,9 @@ fn cap_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
 pub struct IkOptions {
     /// Wanted direction of the TCP z axis in the base frame; `None` leaves it free.
     pub tool_z: Option<Unit<Vector3<f64>>>,
+    /// Wanted orientation of the TCP in the base frame, the whole of it (a grasp that must
+    /// meet a block's faces); when set, `tool_z` is not used.
+    pub orientation: Option<UnitQuaternion<f64>>,
     /// Position tolerance (m).
     pub position_tolerance: f64,
     /// Tolerance on the sine of the tool-axis misalignment (≈ rad).
@@ -274,6 +295,7 @@ impl Default for IkOptions {
     fn default() -> Self {
         Self {
             tool_z: None,
+            orientation: None,
             position_tolerance: 1e-5,
             orientation_tolerance: 1e-4,
             damping: 0.05,
@@ -290,6 +312,14 @@ impl IkOptions {
     pub fn pointing_down() -> Self {
         Self {
             tool_z: Some(-Vector3::z_axis()),
+            ..Self::default()
+        }
+    }
+
+    /// The tool's whole orientation fixed to `rotation` (base frame).
+    pub fn oriented(rotation: &UnitQuaternion<f64>) -> Self {
+        Self {
+            orientation: Some(*rotation),
             ..Self::default()
         }
     }
@@ -321,7 +351,8 @@ pub struct IkSolution {
 impl IkSolution {
     fn converged(&self, o: &IkOptions) -> bool {
         self.position_error <= o.position_tolerance
-            && (o.tool_z.is_none() || self.orientation_error <= o.orientation_tolerance)
+            && ((o.tool_z.is_none() && o.orientation.is_none())
+                || self.orientation_error <= o.orientation_tolerance)
     }
 
     fn cost(&self, o: &IkOptions) -> f64 {
@@ -504,6 +535,36 @@ mod tests {
                     seed = sol.q;
                 }
             }
+        }
+    }
+
+    #[test]
+    fn ik_with_a_whole_orientation_reaches_it() {
+        let k = kin();
+        let seed = [0.0, 0.5, 1.0, 0.5, 0.0, 0.0];
+        let target = Point3::new(0.45, 0.1, 0.1);
+        let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+        for (yaw, tilt) in [
+            (-2.5, 0.0),
+            (-1.0, 0.2),
+            (0.0, 0.0),
+            (0.7, 0.35),
+            (2.0, 0.1),
+        ] {
+            let want = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+                * down
+                * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), tilt);
+            let sol = k
+                .inverse_tcp_position(&target, &seed, &IkOptions::oriented(&want))
+                .unwrap_or_else(|e| panic!("yaw {yaw}, tilt {tilt}: {e}"));
+            let pose = k.tcp_pose(&sol.q);
+            assert!((Point3::from(pose.translation.vector) - target).norm() < 1e-4);
+            assert!(
+                pose.rotation.angle_to(&want) < 1e-3,
+                "yaw {yaw}, tilt {tilt}"
+            );
+            let error = yaw_difference(tool_yaw(&pose), yaw);
+            assert!(error.abs() < 1e-3, "yaw {yaw}: got {}", tool_yaw(&pose));
         }
     }
 

@@ -19,7 +19,9 @@ pub mod motion;
 pub mod robot_model;
 
 pub use joint_limits::{JointLimitOverlay, JointLimits, JointLimitsOverride};
-pub use kinematics::{ArmKinematics, ArmPose, IkError, IkOptions, IkSolution, JointVector};
+pub use kinematics::{
+    tool_yaw, yaw_difference, ArmKinematics, ArmPose, IkError, IkOptions, IkSolution, JointVector,
+};
 pub use motion::{KinematicArm, MotionError, StepOutcome, DEFAULT_ACCELERATION_LIMIT};
 pub use robot_model::{
     JointKind, JointModel, LinkCollision, LinkShape, Mimic, RobotModel, RobotModelError, ARM_DOF,

@@ -334,6 +334,18 @@ impl CollisionChecker {
             .map(|c| self.name(&c))
     }
 
+    /// The checked pair with the least excess over its margin at `q` (its `distance` minus
+    /// its `margin`); None when nothing is checked.
+    pub fn clearance_over_margins(
+        &self,
+        q: &JointVector,
+        finger: f64,
+        margins: &ClearanceMargins,
+    ) -> Option<Clearance> {
+        self.closest(q, finger, Some(margins), f32::INFINITY)
+            .map(|c| self.name(&c))
+    }
+
     /// The same as [`Self::clearance`], measuring every checked pair with parry, without
     /// the bounding-box pruning: the reference the benchmark compares with.
     pub fn clearance_every_pair(&self, q: &JointVector, finger: f64) -> Option<Clearance> {
