@@ -2,7 +2,8 @@
 # to end on the kinematic GBT-C5A with the emulated grasp (rl_planner::pick_place).
 # Observation (32): q, q̇, TCP, block, bin, gripper closed, holding, goal − controlled
 # point, tool axis, block in the TCP frame; the network also sees Jᵀ·(goal error).
-# Actions (7): six normalised joint velocities and the gripper (close > 0.5, open < −0.5).
+# Actions (7): six normalised joint velocities (Gaussian) and the gripper, a choice of open,
+# keep or close (its most likely option acts when deployed).
 # Reward: the paper's 10·r_target (+100 on the grasp) + 1·r_dist (−distance to the grasp
 # goal) + 10·r_place (+100 on a release over the bin, −0.1·distance to the release point),
 # plus potential-based progress shaping, a tilt cost, and penalties for empty closes and
@@ -31,3 +32,4 @@ ppo:
   learning_rate: 0.0003
   initial_log_std: -1.0
   features: pick_place
+  gripper: open_keep_close

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use arm_model::{ArmKinematics, RobotModel};
 use nalgebra::Point3;
-use rl_planner::policy::InputFeatures;
+use rl_planner::policy::{GripperAction, InputFeatures};
 
 use super::environment::{PickPlaceEnding, PickPlaceEnv};
 use super::evaluation::KinematicEvaluation;
@@ -98,6 +98,7 @@ impl TrainingTask for PickPlaceTaskConfig {
             task: PickPlaceTaskConfig::default(),
             ppo: PpoConfig {
                 features: InputFeatures::PickPlace,
+                gripper: GripperAction::OpenKeepClose,
                 ..Default::default()
             },
         }

@@ -35,6 +35,9 @@ pub struct PpoConfig {
     pub hidden: i64,
     /// What the network sees besides the state.
     pub features: rl_planner::policy::InputFeatures,
+    /// How the last action drives a gripper: `continuous` (a Gaussian dimension, as the
+    /// other actions) or `open_keep_close` (a three-way choice; whole-task policies).
+    pub gripper: rl_planner::policy::GripperAction,
     pub initial_log_std: f64,
     /// Stop an update's epochs early when the approximate KL passes this.
     pub target_kl: Option<f64>,
@@ -59,6 +62,7 @@ impl Default for PpoConfig {
             normalise_rewards: true,
             hidden: 256,
             features: rl_planner::policy::InputFeatures::default(),
+            gripper: rl_planner::policy::GripperAction::Continuous,
             initial_log_std: -0.5,
             target_kl: None,
         }

@@ -87,6 +87,7 @@ impl PpoTrainer {
                 action: env.action_size() as i64,
                 hidden: config.hidden,
                 features: config.features,
+                gripper: config.gripper,
             },
             model,
         );
@@ -149,7 +150,7 @@ impl PpoTrainer {
         };
         let (mut ret_sum, mut succ, mut len_sum) = (0.0, 0usize, 0usize);
         let n = self.config.n_envs;
-        let (obs_size, act_size) = (self.observation_size, self.action_size);
+        let obs_size = self.observation_size;
         let gamma = self.config.gamma;
         self.buffer.clear();
         let (mut rewards, mut dones) = (vec![0f32; n], vec![0f32; n]);
@@ -162,13 +163,21 @@ impl PpoTrainer {
                 let _g = tch::no_grad_guard();
                 let x =
                     Tensor::from_slice(&obs).view([n as i64, self.policy.features.size() as i64]);
-                let (mean, log_std, value) = self.policy.distribution(&x);
-                let noise: Vec<f32> = (0..n * act_size)
+                let (distribution, value) = self.policy.distribution(&x);
+                let gaussian = distribution.mean.size()[1];
+                let noise: Vec<f32> = (0..n as i64 * gaussian)
                     .map(|_| self.rng.normal() as f32)
                     .collect();
-                let noise = Tensor::from_slice(&noise).view([n as i64, act_size as i64]);
-                let a = &mean + log_std.exp() * noise;
-                let lp = ActorCritic::log_prob(&mean, &log_std, &a);
+                let noise = Tensor::from_slice(&noise).view([n as i64, gaussian]);
+                // Drawn only for a gripper choice, so a Gaussian-only policy's noise stream
+                // is what it always was.
+                let uniform: Vec<f32> = if distribution.gripper_logits.is_some() {
+                    (0..n).map(|_| self.rng.uniform() as f32).collect()
+                } else {
+                    vec![0.0; n]
+                };
+                let a = distribution.sample(&noise, &Tensor::from_slice(&uniform));
+                let lp = distribution.log_prob(&a);
                 (to_vec(&a), to_vec(&lp), to_vec(&value))
             };
             let step_start = Instant::now();
@@ -284,15 +293,15 @@ impl PpoTrainer {
                 let adv = advantages.index_select(0, &idx);
                 let adv = (&adv - adv.mean(Kind::Float)) / (adv.std(true) + 1e-8);
                 let ret = returns.index_select(0, &idx);
-                let (mean, log_std, value) = self.policy.distribution(&o);
-                let lp = ActorCritic::log_prob(&mean, &log_std, &a);
+                let (distribution, value) = self.policy.distribution(&o);
+                let lp = distribution.log_prob(&a);
                 let log_ratio = &lp - &old;
                 let ratio = log_ratio.exp();
                 let surrogate = (&ratio * &adv)
                     .min_other(&(ratio.clamp(1.0 - c.clip_range, 1.0 + c.clip_range) * &adv));
                 let policy_loss = -surrogate.mean(Kind::Float);
                 let value_loss = (&value - &ret).pow_tensor_scalar(2).mean(Kind::Float);
-                let entropy = ActorCritic::entropy(&log_std).mean(Kind::Float);
+                let entropy = distribution.entropy().mean(Kind::Float);
                 let loss = &policy_loss + c.value_coef * &value_loss - c.entropy_coef * &entropy;
                 self.optimizer
                     .backward_step_clip_norm(&loss, c.max_grad_norm);

@@ -4,6 +4,7 @@
 use std::sync::Arc;
 
 use arm_model::{ArmKinematics, JointLimits, RobotModel, ARM_DOF};
+use rl_planner::policy::GripperAction;
 use sim_node::KinematicArmBackend;
 
 use super::environment::{draw_episode, kinematic_env, ReachEnv, ReachEpisode};
@@ -51,7 +52,12 @@ impl TrainingTask for ReachTaskConfig {
         }
     }
 
-    fn problem(&self, _run: &TrainingConfig<Self>) -> Option<String> {
+    fn problem(&self, run: &TrainingConfig<Self>) -> Option<String> {
+        if run.ppo.gripper != GripperAction::Continuous {
+            return Some(
+                "ppo.gripper must be continuous for reach: a reach policy has no gripper".into(),
+            );
+        }
         ReachTaskConfig::problem(self)
     }
 

@@ -1,5 +1,6 @@
 //! The actor-critic network of a sub-goal policy: a Gaussian policy over normalised
-//! joint velocities and a value head, with the observation normaliser stored beside the
+//! joint velocities (with a gripper choice for a whole-task policy, [`distribution`]) and a
+//! value head, with the observation normaliser stored beside the
 //! weights so a saved policy is complete (safetensors, loadable from PyTorch too).
 
 use std::path::Path;
@@ -8,6 +9,7 @@ use arm_model::RobotModel;
 use serde::{Deserialize, Serialize};
 use tch::{nn, nn::Module, Device, Kind, Tensor};
 
+use crate::policy::distribution::{ActionDistribution, GripperAction};
 use crate::policy::features::{FeatureMap, InputFeatures};
 
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +32,9 @@ pub struct PolicySpec {
     pub hidden: i64,
     #[serde(default)]
     pub features: InputFeatures,
+    /// How the last action drives the gripper (a card without it: continuous).
+    #[serde(default)]
+    pub gripper: GripperAction,
 }
 
 impl Default for PolicySpec {
@@ -39,6 +44,7 @@ impl Default for PolicySpec {
             action: 6,
             hidden: 256,
             features: InputFeatures::default(),
+            gripper: GripperAction::Continuous,
         }
     }
 }
@@ -79,9 +85,11 @@ impl ActorCritic {
         let input = features.size() as i64;
         let vs = nn::VarStore::new(Device::Cpu);
         let root = vs.root();
-        let actor = mlp(&root / "actor", input, spec.hidden, spec.action, 0.01);
+        let outputs = spec.gripper.actor_outputs(spec.action);
+        let actor = mlp(&root / "actor", input, spec.hidden, outputs, 0.01);
         let critic = mlp(&root / "critic", input, spec.hidden, 1, 1.0);
-        let log_std = root.var("log_std", &[spec.action], nn::Init::Const(-0.5));
+        let gaussian = spec.gripper.gaussian_dimensions(spec.action);
+        let log_std = root.var("log_std", &[gaussian], nn::Init::Const(-0.5));
         // Normaliser statistics are not trained by the optimiser but must be saved.
         let obs_mean = root.zeros_no_train("obs_mean", &[input]);
         let obs_var = root.ones_no_train("obs_var", &[input]);
@@ -101,13 +109,8 @@ impl ActorCritic {
         ((obs - &self.obs_mean) / (&self.obs_var + 1e-8).sqrt()).clamp(-10.0, 10.0)
     }
 
-    /// Mean action (before clipping) and value for a batch of raw network inputs
-    /// ([`input_features`] of the observations).
-    pub fn forward(&self, input: &Tensor) -> (Tensor, Tensor) {
-        self.forward_normalised(&self.normalise(input))
-    }
-
-    /// The same for observations already normalised (training stores them so).
+    /// The actor's raw output and the value for a batch of observations already
+    /// normalised (training stores them so).
     pub fn forward_normalised(&self, x: &Tensor) -> (Tensor, Tensor) {
         (
             self.actor.forward(x),
@@ -115,29 +118,22 @@ impl ActorCritic {
         )
     }
 
-    /// Mean, log standard deviation (broadcast to the batch) and value: the Gaussian
-    /// policy for a batch of normalised observations.
-    pub fn distribution(&self, x: &Tensor) -> (Tensor, Tensor, Tensor) {
-        let (mean, value) = self.forward_normalised(x);
-        let log_std = self.log_std.expand_as(&mean);
-        (mean, log_std, value)
-    }
-
-    /// Log-density of `actions` (batch × action) under N(mean, exp(log_std)²), summed
-    /// over the action dimensions.
-    pub fn log_prob(mean: &Tensor, log_std: &Tensor, actions: &Tensor) -> Tensor {
-        let z = (actions - mean) / log_std.exp();
-        (z.pow_tensor_scalar(2) * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln())
-            .sum_dim_intlist(-1, false, Kind::Float)
-    }
-
-    /// Entropy of the Gaussian per sample.
-    pub fn entropy(log_std: &Tensor) -> Tensor {
-        (log_std + 0.5 * (1.0 + (2.0 * std::f64::consts::PI).ln())).sum_dim_intlist(
-            -1,
-            false,
-            Kind::Float,
+    /// The action distribution and the value for a batch of normalised observations.
+    pub fn distribution(&self, x: &Tensor) -> (ActionDistribution, Tensor) {
+        let (output, value) = self.forward_normalised(x);
+        (
+            ActionDistribution::from_actor(output, &self.log_std, self.spec.gripper),
+            value,
         )
+    }
+
+    /// The deterministic actions for a batch of raw network inputs ([`FeatureMap`] of the
+    /// observations), as a float tensor (batch × action).
+    fn mode(&self, input: &Tensor) -> Tensor {
+        let (output, _) = self.forward_normalised(&self.normalise(input));
+        ActionDistribution::from_actor(output, &self.log_std, self.spec.gripper)
+            .mode()
+            .to_kind(Kind::Float)
     }
 
     /// Sets the observation normaliser (saved with the weights).
@@ -162,9 +158,8 @@ impl ActorCritic {
         let _guard = tch::no_grad_guard();
         let input = self.features.compute(obs);
         let x = Tensor::from_slice(&input).view([-1, self.features.size() as i64]);
-        let (mean, _) = self.forward(&x);
-        let mean = mean.clamp(-1.0, 1.0).to_kind(Kind::Float).flatten(0, -1);
-        Vec::<f32>::try_from(&mean).expect("a float tensor converts to Vec<f32>")
+        let action = self.mode(&x).flatten(0, -1);
+        Vec::<f32>::try_from(&action).expect("a float tensor converts to Vec<f32>")
     }
 
     /// The deterministic action for one observation, clipped to [-1, 1].
@@ -181,9 +176,8 @@ impl ActorCritic {
         }
         let _guard = tch::no_grad_guard();
         let x = Tensor::from_slice(&self.features.compute(obs)).unsqueeze(0);
-        let (mean, _) = self.forward(&x);
-        let mean = mean.clamp(-1.0, 1.0).to_kind(Kind::Float).squeeze_dim(0);
-        Ok(Vec::<f32>::try_from(&mean).expect("a float tensor converts to Vec<f32>"))
+        let action = self.mode(&x).squeeze_dim(0);
+        Ok(Vec::<f32>::try_from(&action).expect("a float tensor converts to Vec<f32>"))
     }
 
     pub fn save(&self, path: &Path) -> Result<(), PolicyError> {
@@ -268,6 +262,33 @@ mod tests {
             "a fresh net must differ"
         );
         std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn a_whole_task_policy_acts_on_one_gripper_option_and_its_card_says_so() {
+        tch::manual_seed(3);
+        let spec = PolicySpec {
+            observation: 18,
+            action: 7,
+            hidden: 32,
+            features: InputFeatures::default(),
+            gripper: GripperAction::OpenKeepClose,
+        };
+        let p = ActorCritic::new(spec, &model());
+        // Six Gaussian dimensions: the gripper has no standard deviation of its own.
+        assert_eq!(p.log_std.size(), vec![6]);
+        for s in 0..20 {
+            let a = p.act(&obs(s)).unwrap();
+            assert_eq!(a.len(), 7);
+            assert!([-1.0, 0.0, 1.0].contains(&a[6]), "{a:?}");
+        }
+        let card = serde_json::to_value(spec).unwrap();
+        assert_eq!(card["gripper"], "open_keep_close");
+        // Cards written before the choice existed have no `gripper`: continuous.
+        let mut old = card.clone();
+        old.as_object_mut().unwrap().remove("gripper");
+        let old: PolicySpec = serde_json::from_value(old).unwrap();
+        assert_eq!(old.gripper, GripperAction::Continuous);
     }
 
     #[test]
