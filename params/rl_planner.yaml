@@ -19,3 +19,7 @@ rl_planner:
     # an arm link (the tool) nearer than this to an object is refused before the arm moves.
     clearance_margin: 0.01
     tool_clearance_margin: 0.003
+    # A grasp may lean the tool up to this far from straight down (rad, 30°; about the
+    # fingers' axis) when that keeps the arm clear of what stands next to the block; its yaw
+    # always meets the block's faces. 0 keeps every grasp vertical.
+    max_grasp_tilt: 0.5236

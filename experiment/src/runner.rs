@@ -9,10 +9,14 @@ use std::path::{Path, PathBuf};
 use arm_cell::task::DEFAULT_TOLERANCE;
 use arm_cell::Workspace;
 use arm_cell::{ObjectKind, Scene};
+use arm_model::collision::ArmBody;
+use arm_model::KinematicArm;
 use arm_model::{ArmKinematics, RobotModel};
 use arm_planner_msgs::convert::subgoal_array;
 use arm_planner_msgs::std_msgs;
-use rl_planner::execution::{ExecutionConfig, ExecutionPlan, PlanChecker};
+use rl_planner::execution::{
+    ExecutionConfig, ExecutionPlan, MotionPreview, PlanChecker, SubgoalExecutor,
+};
 use rl_planner::ActorCritic;
 use rl_training::pick_place::run_pick_place;
 use serde::{Deserialize, Serialize};
@@ -369,25 +373,42 @@ pub fn run(
         })
     };
     let checker = plan_checker(&model);
+    let assets = arm_cell::AssetRoot::locate().map_err(|e| ExperimentError::Load {
+        path: config.urdf.clone(),
+        message: e.to_string(),
+    })?;
     let mut fusion = if config.methods.contains(&Method::Fusion) {
+        // rl_planner's own defaults for what the node configures: the preview's margins
+        // and control period.
+        let params = rl_planner::RlPlannerParams::defaults(&assets);
+        let preview = MotionPreview::new(
+            SubgoalExecutor::new(
+                ExecutionConfig::default(),
+                load_policy(&config.reach_policy)?,
+                &model,
+            ),
+            ArmBody::new(&model).map_err(|e| ExperimentError::Load {
+                path: config.urdf.clone(),
+                message: e.to_string(),
+            })?,
+            KinematicArm::from_model(&model),
+            params.clearance_margins(),
+            1.0 / params.control_rate,
+        );
+        let mut preview = preview;
+        preview.grasps.max_tilt = params.max_grasp_tilt;
         Some(Fusion::new(
             &model,
             load_policy(&config.reach_policy)?,
             ExecutionConfig::default(),
+            preview,
         ))
     } else {
         None
     };
     let pure_llm = PureLlm::new(&model);
     // sim_node's own guard settings, as the graph runs the methods that go through it.
-    let sim_params = sim_node::SimNodeParams::defaults(
-        &arm_cell::AssetRoot::locate().map_err(|e| ExperimentError::Load {
-            path: config.urdf.clone(),
-            message: e.to_string(),
-        })?,
-        &config.urdf,
-        &model,
-    );
+    let sim_params = sim_node::SimNodeParams::defaults(&assets, &config.urdf, &model);
     let pure_rl = if config.methods.contains(&Method::PureRl) {
         Some(load_policy(&config.pick_place_policy)?)
     } else {
@@ -447,7 +468,7 @@ pub fn run(
                     _ => fusion
                         .as_mut()
                         .expect("built when the method is asked for")
-                        .run(&mut trial, plan.clone(), config.time_limit),
+                        .run(&mut trial, plan.clone(), &scenario.scene, config.time_limit),
                 };
                 judge(method, &scenario, trial, outcome, config.settle)
             };

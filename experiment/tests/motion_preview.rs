@@ -1,8 +1,11 @@
 //! rl_planner's preview of a plan's motion against the scene, on the plans the offline
 //! planner makes: the soak's two deterministic failures (seed 1, tasks 19 and 98: on the
-//! way down to the block the forearm swept into a pillar and jammed there) are refused
-//! before any motion, naming the sub-goal, the link and the pillar; the README's demo
-//! task previews clear to its end, also from the middle with the block in the gripper.
+//! way down to the block the forearm swept into a pillar and jammed there) are, as
+//! planned with the tool straight down, caught before any motion, naming the sub-goal,
+//! the link and the pillar; prepared as rl_planner prepares a plan on arrival they run
+//! with a grasp that leans the wrist clear, and a plan no grasp pose saves is refused.
+//! The README's demo task previews clear to its end, also from the middle with the block
+//! in the gripper.
 
 use arm_cell::{AssetRoot, Scene, HOME};
 use arm_model::collision::{ArmBody, ClearanceMargins};
@@ -13,7 +16,7 @@ use arm_planner_msgs::arm_planner_msgs as apm;
 use arm_planner_msgs::convert::{joint_state_msg, scene_msg, subgoal_array};
 use arm_planner_msgs::std_msgs;
 use rl_planner::execution::{
-    ExecutionPlan, JointFeedback, MotionPreview, SubgoalExecutor, TaskOutcome,
+    ExecutionPlan, JointFeedback, MotionPreview, PlannedStep, SubgoalExecutor, TaskOutcome,
 };
 use rl_planner::node::JointMap;
 use rl_planner::{ActorCritic, ExecutionNode, RlPlannerParams};
@@ -59,9 +62,17 @@ fn soak_task_message(
     model: &RobotModel,
     index: usize,
 ) -> (Scene, ExecutionPlan, apm::SubgoalArray) {
+    seeded_task_message(model, index, 1)
+}
+
+fn seeded_task_message(
+    model: &RobotModel,
+    index: usize,
+    seed: u64,
+) -> (Scene, ExecutionPlan, apm::SubgoalArray) {
     let config = ExperimentConfig {
         scenes: index + 1,
-        seed: 1,
+        seed,
         scenario: ScenarioConfig::default(),
         time_limit: 60.0,
         settle: 1.5,
@@ -85,23 +96,28 @@ fn soak_task_message(
     (scenario.scene, plan, msg)
 }
 
-#[test]
-fn rl_planner_refuses_such_a_plan_on_arrival_and_the_arm_never_starts() {
-    let Setup { model, preview } = setup();
+/// An rl_planner node with the preview, the arm at HOME and the scene of soak task
+/// `index`; its preview keeps `margins`.
+fn node_at_home(
+    model: &RobotModel,
+    mut preview: MotionPreview,
+    margins: ClearanceMargins,
+    scene: &Scene,
+) -> ExecutionNode {
     let assets = AssetRoot::locate().unwrap();
     let params = RlPlannerParams::defaults(&assets);
-    let policy = ActorCritic::load_with_card(&model, &assets.policy("reach")).unwrap();
-    let executor = SubgoalExecutor::new(params.execution_config(), policy, &model);
-    let joints = JointMap::of(&model);
+    let policy = ActorCritic::load_with_card(model, &assets.policy("reach")).unwrap();
+    let executor = SubgoalExecutor::new(params.execution_config(), policy, model);
+    let joints = JointMap::of(model);
+    preview.margins = margins;
     let mut node = ExecutionNode::new(
         executor,
-        params.plan_checker(&model).unwrap(),
+        params.plan_checker(model).unwrap(),
         joints.clone(),
         params.status_period,
     )
     .with_preview(preview);
-    let (scene, _, msg) = soak_task_message(&model, 19);
-    node.on_scene(&scene_msg(&scene, std_msgs::Header::default()));
+    node.on_scene(&scene_msg(scene, std_msgs::Header::default()));
     let fingers = vec![0.04; joints.fingers.len()];
     node.on_joint_state(
         &joint_state_msg(
@@ -111,6 +127,40 @@ fn rl_planner_refuses_such_a_plan_on_arrival_and_the_arm_never_starts() {
         ),
         0.0,
     );
+    node
+}
+
+#[test]
+fn rl_planner_takes_such_a_plan_with_a_leaning_grasp_and_refuses_one_no_grasp_saves() {
+    let Setup { model, preview } = setup();
+    let (scene, _, msg) = soak_task_message(&model, 19);
+    let margins = preview.margins;
+    let mut node = node_at_home(&model, preview, margins, &scene);
+    node.on_plan(&msg, 0.01)
+        .unwrap_or_else(|r| panic!("{}", r.reason))
+        .expect("a new plan starts");
+    assert!(node.executor.is_busy());
+    let said: Vec<String> = node
+        .tick(0.02)
+        .events
+        .iter()
+        .map(|e| format!("{e:?}"))
+        .collect();
+    println!("{said:?}");
+    assert!(
+        said.iter()
+            .any(|e| e.contains("tilted") && !e.contains("tilted 0°")),
+        "the first sub-goal goes above the block with the tool leaning: {said:?}"
+    );
+
+    // With an arm margin (8 cm) no pose of this grasp keeps on the descent, the plan is
+    // refused and nothing moves.
+    let Setup { preview, .. } = setup();
+    let wide = ClearanceMargins {
+        arm: 0.08,
+        ..margins
+    };
+    let mut node = node_at_home(&model, preview, wide, &scene);
     let refused = node
         .on_plan(&msg, 0.01)
         .expect_err("refused before any motion");
@@ -120,14 +170,68 @@ fn rl_planner_refuses_such_a_plan_on_arrival_and_the_arm_never_starts() {
         "{}",
         refused.reason
     );
-    assert!(refused.reason.contains("link4") && refused.reason.contains("pillar_1"));
+    assert!(
+        refused.reason.contains("link4") && refused.reason.contains("pillar_1"),
+        "{}",
+        refused.reason
+    );
+    assert!(refused.reason.contains("other poses"), "{}", refused.reason);
     assert!(!node.executor.is_busy());
     let tick = node.tick(0.02);
     assert!(tick.velocity.is_none(), "nothing moves: {tick:?}");
 }
 
 #[test]
-fn the_soak_plans_whose_forearm_meets_a_pillar_are_refused_naming_the_link_and_the_pillar() {
+fn the_soak_plans_whose_forearm_met_a_pillar_run_with_a_grasp_that_leans_the_wrist_clear() {
+    let Setup { model, mut preview } = setup();
+    // Seed 1's tasks the soak refused (14, 19, 64, 98: link4 on the descent; 33: the held
+    // block in transit, now carried at the block's own yaw), and seed 59's scenes 52 and
+    // 196, where a pillar stands between the base and the block.
+    let tasks = [
+        (1, 14),
+        (1, 19),
+        (1, 33),
+        (1, 64),
+        (1, 98),
+        (59, 52),
+        (59, 196),
+    ];
+    for (seed, index) in tasks {
+        let (scene, plan, _) = seeded_task_message(&model, index, seed);
+        assert!(
+            preview.run(&plan, &scene, &at_home()).is_err(),
+            "seed {seed} task {index} as planned comes within a margin"
+        );
+        let (prepared, seen) = preview
+            .prepare(&plan, &scene, &at_home())
+            .unwrap_or_else(|c| panic!("seed {seed} task {index}: {c}"));
+        assert_eq!(
+            seen.outcome,
+            Some(TaskOutcome::Succeeded),
+            "seed {seed} task {index}"
+        );
+        let closest = seen.closest.expect("the gripper works near the table");
+        assert!(closest.distance >= closest.margin, "{closest:?}");
+        // The approach, the descent and the lift carry the chosen pose.
+        let tools: Vec<_> = [0, 1, 3]
+            .iter()
+            .map(|&i| match &prepared.steps[i] {
+                PlannedStep::MoveCart { tool, .. } => *tool,
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        let tool = tools[0].expect("a grasp pose");
+        assert_eq!(tools, vec![Some(tool); 3]);
+        println!("seed {seed} task {index}: {tool:?}, closest {closest:?}");
+        if index != 33 {
+            assert!(tool.tilt > 0.0, "seed {seed} task {index}: {tool:?}");
+        }
+    }
+}
+
+#[test]
+fn as_planned_the_soak_plans_whose_forearm_meets_a_pillar_are_caught_naming_the_link_and_the_pillar(
+) {
     let Setup { model, mut preview } = setup();
     for index in [19, 98] {
         let (scene, plan) = soak_task(&model, index);

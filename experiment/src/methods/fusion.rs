@@ -1,10 +1,14 @@
 //! LLM-RL fusion (the paper's method, and ours): the planner's sub-goals executed by the
 //! per-sub-goal policies — rl_planner's [`SubgoalExecutor`], the same code the node runs,
-//! fed the simulator's joint feedback at the control rate.
+//! fed the simulator's joint feedback at the control rate. As in the node, the plan is
+//! first prepared by the [`MotionPreview`] (its grasps' poses chosen, its motion checked
+//! against the scene); a plan it refuses is a failed trial, and the arm never moves.
 
+use arm_cell::Scene;
 use arm_model::RobotModel;
 use rl_planner::execution::{
-    ExecutionConfig, ExecutionPlan, ExecutorTick, StatusEvent, SubgoalExecutor, TaskOutcome,
+    ExecutionConfig, ExecutionPlan, ExecutorTick, MotionPreview, StatusEvent, SubgoalExecutor,
+    TaskOutcome,
 };
 use rl_planner::ActorCritic;
 
@@ -12,22 +16,37 @@ use crate::trial::Trial;
 
 pub struct Fusion {
     executor: SubgoalExecutor,
+    preview: MotionPreview,
 }
 
 impl Fusion {
-    pub fn new(model: &RobotModel, reach_policy: ActorCritic, config: ExecutionConfig) -> Self {
+    /// `preview` runs its own executor (the same policy and configuration) on the
+    /// kinematic arm.
+    pub fn new(
+        model: &RobotModel,
+        reach_policy: ActorCritic,
+        config: ExecutionConfig,
+        preview: MotionPreview,
+    ) -> Self {
         Fusion {
             executor: SubgoalExecutor::new(config, reach_policy, model),
+            preview,
         }
     }
 
-    /// Executes the plan to its end (or `limit` s of simulated time).
+    /// Prepares the plan in `scene` and executes it to its end (or `limit` s of simulated
+    /// time).
     pub fn run(
         &mut self,
         trial: &mut Trial,
         plan: ExecutionPlan,
+        scene: &Scene,
         limit: f64,
     ) -> Result<(), String> {
+        let (plan, _) = self
+            .preview
+            .prepare(&plan, scene, &trial.feedback())
+            .map_err(|contact| format!("plan refused: {contact}"))?;
         self.executor.on_feedback(trial.feedback());
         let mut tick = self.executor.submit(plan, trial.time());
         loop {

@@ -34,13 +34,14 @@ fn main() -> Result<()> {
     let executor = SubgoalExecutor::new(params.execution_config(), policy, &model);
     // The preview runs the same policy on its own executor, so a running task is untouched.
     let preview_policy = ActorCritic::load_with_card(&model, &PathBuf::from(&params.reach_policy))?;
-    let preview = MotionPreview::new(
+    let mut preview = MotionPreview::new(
         SubgoalExecutor::new(params.execution_config(), preview_policy, &model),
         ArmBody::new(&model)?,
         KinematicArm::from_model(&model),
         params.clearance_margins(),
         1.0 / params.control_rate,
     );
+    preview.grasps.max_tilt = params.max_grasp_tilt;
     let mut exec = ExecutionNode::new(
         executor,
         checker,

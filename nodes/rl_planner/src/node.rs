@@ -67,6 +67,11 @@ pub struct RlPlannerParams {
     /// which works close to blocks, bin walls and the table (m).
     #[schemars(range(min = 0.0, max = 0.05), extend("readOnly" = false))]
     pub tool_clearance_margin: f64,
+    /// The largest lean from straight down a grasp may take to keep the arm clear of what
+    /// stands next to the block (rad; about the fingers' axis, so the pads still meet the
+    /// block's faces; 0 keeps every grasp vertical).
+    #[schemars(range(min = 0.0, max = 0.6), extend("readOnly" = false))]
+    pub max_grasp_tilt: f64,
 }
 
 impl RlPlannerParams {
@@ -86,6 +91,7 @@ impl RlPlannerParams {
             workspace: Workspace::CELL,
             clearance_margin: 0.01,
             tool_clearance_margin: 0.003,
+            max_grasp_tilt: crate::execution::grasp::DEFAULT_MAX_TILT,
         }
     }
 
@@ -294,6 +300,7 @@ impl ExecutionNode {
         self.executor.config = params.execution_config();
         if let Some(preview) = &mut self.preview {
             preview.margins = params.clearance_margins();
+            preview.grasps.max_tilt = params.max_grasp_tilt;
         }
     }
 
@@ -352,17 +359,20 @@ impl ExecutionNode {
             reason,
         };
         match self.checker.check(msg) {
-            Ok(plan) => {
+            Ok(mut plan) => {
                 if let (Some(preview), Some(scene), Some(start)) =
                     (&mut self.preview, &self.scene, &self.feedback)
                 {
-                    match preview.run(&plan, scene, start) {
-                        Ok(seen) => tracing::debug!(
-                            "task {}: motion previewed ({:.1} s), closest {:?}",
-                            plan.task_id,
-                            seen.duration,
-                            seen.closest
-                        ),
+                    match preview.prepare(&plan, scene, start) {
+                        Ok((prepared, seen)) => {
+                            tracing::debug!(
+                                "task {}: motion previewed ({:.1} s), closest {:?}",
+                                plan.task_id,
+                                seen.duration,
+                                seen.closest
+                            );
+                            plan = prepared;
+                        }
                         Err(contact) => return Err(refused(format!("plan refused: {contact}"))),
                     }
                 }

@@ -28,6 +28,8 @@ pub struct ExecutionConfig {
     pub vertical_move_radius: f64,
     /// A move_cart ends when the TCP is within tolerance and no joint moves faster than this (rad/s).
     pub settle_speed: f64,
+    /// ... and, when it has a planned tool orientation, the tool is within this of it (rad).
+    pub orientation_tolerance: f64,
     /// A move_cart followed by another move_cart ends as soon as the TCP is within
     /// tolerance, without coming to rest there.
     pub blend_waypoints: bool,
@@ -66,6 +68,7 @@ impl Default for ExecutionConfig {
             stall_progress: 0.005,
             vertical_move_radius: 0.05,
             settle_speed: 0.05,
+            orientation_tolerance: 0.02,
             blend_waypoints: true,
             tool_down_in_free_space: true,
             acceleration_limit: arm_model::DEFAULT_ACCELERATION_LIMIT,
@@ -146,6 +149,10 @@ enum StepState {
         improved: f64,
         /// The precision servo took over from a stalled policy.
         servo: bool,
+        /// The roll joint's position when the move began: what the policy is shown of
+        /// it while the roll joint turns the tool to a planned yaw (the TCP does not
+        /// depend on it; the policy, which never drove it, stalls when it sees it move).
+        roll_seen: f64,
     },
     Gripping {
         since: f64,
@@ -432,6 +439,7 @@ impl SubgoalExecutor {
                             best: f64::INFINITY,
                             improved: now,
                             servo,
+                            roll_seen: self.roll_joint.map_or(0.0, |r| fb.q[r]),
                         };
                         let mut rest = self.step(now);
                         tick.events.append(&mut rest.events);
@@ -445,6 +453,7 @@ impl SubgoalExecutor {
                     target,
                     tolerance,
                     speed_scale,
+                    tool,
                     ..
                 },
                 StepState::Moving {
@@ -452,6 +461,7 @@ impl SubgoalExecutor {
                     mut best,
                     mut improved,
                     mut servo,
+                    roll_seen,
                 },
             ) => {
                 let tcp = self.kinematics.tcp_position(&fb.q);
@@ -478,6 +488,7 @@ impl SubgoalExecutor {
                         best,
                         improved,
                         servo,
+                        roll_seen,
                     };
                 }
                 // A waypoint followed by another move is passed through, not stopped at:
@@ -487,7 +498,22 @@ impl SubgoalExecutor {
                         self.task.as_ref().and_then(|t| t.plan.steps.get(index + 1)),
                         Some(PlannedStep::MoveCart { .. } | PlannedStep::MoveHome { .. })
                     );
-                if d < *tolerance && (pass_through || max_abs(&fb.qdot) < self.config.settle_speed)
+                // A planned orientation is reached too where the arm comes to rest (the
+                // grasp), and before passing on when it leans: a lean moves the arm's links,
+                // and the grasp's descent was checked with all of it. A yaw turns the roll
+                // joint alone, which the descent leaves free to finish it.
+                let oriented = || {
+                    tool.is_none_or(|t| {
+                        if pass_through && t.tilt == 0.0 {
+                            return true;
+                        }
+                        let pose = self.kinematics.tcp_pose(&fb.q);
+                        pose.rotation.angle_to(&t.rotation()) < self.config.orientation_tolerance
+                    })
+                };
+                if d < *tolerance
+                    && (pass_through || max_abs(&fb.qdot) < self.config.settle_speed)
+                    && oriented()
                 {
                     return self.advance(now);
                 }
@@ -495,11 +521,18 @@ impl SubgoalExecutor {
                     return self.fail(format!("sub-goal {}: did not reach the target within {:.1} s (distance {:.3} m)", index + 1, self.config.move_timeout, d), now);
                 }
                 let v = if servo || d < self.config.precision_radius {
+                    let orientation = tool.map(|t| t.rotation());
                     self.config
                         .precision
-                        .command(&self.kinematics, &fb.q, target)
+                        .command(&self.kinematics, &fb.q, target, orientation.as_ref())
+                        .within_limits(&self.velocity_limits, *speed_scale)
                 } else {
-                    let obs = observation(&fb.q, &fb.qdot, &tcp, target);
+                    let (mut seen, mut seen_rate) = (fb.q, fb.qdot);
+                    if let (Some(r), Some(_)) = (self.roll_joint, tool) {
+                        seen[r] = roll_seen;
+                        seen_rate[r] = 0.0;
+                    }
+                    let obs = observation(&seen, &seen_rate, &tcp, target);
                     let a = match self.policy.act(&obs) {
                         Ok(a) => a,
                         Err(e) => return self.fail(format!("policy: {e}"), now),
@@ -516,12 +549,20 @@ impl SubgoalExecutor {
                             .config
                             .precision
                             .turn_tool_down(&self.kinematics, &fb.q);
-                        add_within_limits(
-                            &policy,
-                            &std::array::from_fn(|i| keep(i, down[i])),
-                            &self.velocity_limits,
-                            *speed_scale,
-                        )
+                        let mut turn: JointVector = std::array::from_fn(|i| keep(i, down[i]));
+                        // A planned grasp's yaw with the roll joint, which the policy leaves
+                        // idle; the rest of its orientation is the servo's, near the block
+                        // (the policy, trained with the wrist as the tool-down turn leaves
+                        // it, stalls when the wrist leans under it).
+                        if let (Some(t), Some(r)) = (tool, self.roll_joint) {
+                            turn[r] = self.config.precision.turn_roll_to_yaw(
+                                &self.kinematics,
+                                &fb.q,
+                                r,
+                                t.yaw,
+                            )[r];
+                        }
+                        add_within_limits(&policy, &turn, &self.velocity_limits, *speed_scale)
                     } else {
                         policy
                     }

@@ -1,9 +1,11 @@
 //! Executing a validated plan: each sub-goal in order at the control rate, the reach
 //! policy for the motion, the precision servo for the last centimetres, gripper steps
-//! confirmed from the finger joints, and the task status along the way. Time comes in as
+//! confirmed from the finger joints, the grasps' poses chosen and the motion previewed
+//! before anything moves, and the task status along the way. Time comes in as
 //! seconds, so the same code runs in the node, in tests and in benchmarks.
 
 pub mod executor;
+pub mod grasp;
 pub mod handover;
 pub mod joint_move;
 pub mod plan;
@@ -13,8 +15,9 @@ pub mod preview;
 pub use executor::{
     ExecutionConfig, ExecutorTick, JointFeedback, StatusEvent, SubgoalExecutor, TaskOutcome,
 };
+pub use grasp::{Grasp, GraspPlanner, GraspPose};
 pub use handover::TakenTasks;
 pub use joint_move::{JointMove, JointMoveError};
-pub use plan::{ExecutionPlan, PlanChecker, PlanError, PlannedStep};
+pub use plan::{ExecutionPlan, PlanChecker, PlanError, PlannedStep, ToolOrientation};
 pub use precision::PrecisionServo;
 pub use preview::{MotionPreview, PredictedContact, PreviewOutcome};

@@ -5,7 +5,7 @@
 use arm_cell::HOME;
 use arm_model::{ArmKinematics, IkOptions};
 use arm_planner_msgs::arm_planner_msgs as apm;
-use nalgebra::Point3;
+use nalgebra::{Point3, UnitQuaternion, Vector3};
 
 use arm_cell::Workspace;
 
@@ -16,6 +16,10 @@ pub enum PlannedStep {
         tolerance: f64,
         speed_scale: f64,
         description: String,
+        /// The tool's orientation to turn to on this move; None: straight down, its yaw as
+        /// it comes. Not in the message: rl_planner sets it on the moves of a grasp
+        /// ([`super::grasp`]).
+        tool: Option<ToolOrientation>,
     },
     Gripper {
         close: bool,
@@ -25,17 +29,47 @@ pub enum PlannedStep {
     },
 }
 
+/// The tool's orientation on a grasp's moves: turned about the vertical to `yaw`
+/// ([`arm_model::tool_yaw`]: the heading of the tool's x axis, the fingers closing across
+/// it), then leaning `tilt` from straight down towards that heading — about the fingers'
+/// own axis, so the pads still meet the block's faces flat.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToolOrientation {
+    pub yaw: f64,
+    pub tilt: f64,
+}
+
+impl ToolOrientation {
+    /// The tool frame's rotation in the base frame.
+    pub fn rotation(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw)
+            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), self.tilt)
+    }
+}
+
 impl PlannedStep {
     pub fn describe(&self) -> String {
         match self {
             PlannedStep::MoveCart {
                 target,
                 description,
+                tool,
                 ..
-            } => format!(
-                "move_cart to {description} ({:.3}, {:.3}, {:.3})",
-                target.x, target.y, target.z
-            ),
+            } => {
+                let mut d = format!(
+                    "move_cart to {description} ({:.3}, {:.3}, {:.3})",
+                    target.x, target.y, target.z
+                );
+                if let Some(t) = tool {
+                    d += &format!(
+                        ", tool at yaw {:.0}° tilted {:.0}°",
+                        t.yaw.to_degrees(),
+                        t.tilt.to_degrees()
+                    );
+                }
+                d
+            }
             PlannedStep::Gripper { close: true } => "close_gripper".into(),
             PlannedStep::Gripper { close: false } => "open_gripper".into(),
             PlannedStep::MoveHome { .. } => "move_home".into(),
@@ -189,6 +223,7 @@ impl PlanChecker {
                         tolerance,
                         speed_scale,
                         description: s.target_description.clone(),
+                        tool: None,
                     }
                 }
                 apm::Subgoal::CLOSE_GRIPPER => PlannedStep::Gripper { close: true },

@@ -1,10 +1,11 @@
 //! The precision mode: a resolved-rate Cartesian servo (damped least squares on the full
 //! 6-D Jacobian) that takes the TCP the last few centimetres to a target with the tool
 //! pointing straight down and comes to rest there. The reach policy is trained to 5 cm;
-//! a grasp of a 4 cm block needs better than 1 cm and a vertical tool.
+//! a grasp of a 4 cm block needs better than 1 cm and a vertical tool, or the grasp's
+//! orientation when the plan sets one.
 
-use arm_model::{ArmKinematics, JointVector, ARM_DOF};
-use nalgebra::{Matrix6, Point3, Vector3, Vector6};
+use arm_model::{tool_yaw, yaw_difference, ArmKinematics, JointVector, ARM_DOF};
+use nalgebra::{Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
 use serde::Deserialize;
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -39,14 +40,39 @@ impl Default for PrecisionServo {
     }
 }
 
+/// A servo command in two parts: the translation (with the tool-down correction when no
+/// orientation is planned) and the turn to a planned orientation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ServoCommand {
+    pub translation: JointVector,
+    pub rotation: JointVector,
+}
+
+impl ServoCommand {
+    /// The joint velocities within `fraction` of `limits`: the translation scaled to fit,
+    /// the turn with the speed it leaves free — a planned turn never slows the approach
+    /// (at 1 rad/s per joint it would: a 45° turn at the servo's angular rate asks the
+    /// wrist for three times its limit), and it completes as the translation settles.
+    pub fn within_limits(&self, limits: &JointVector, fraction: f64) -> JointVector {
+        add_within_limits(
+            &scale_to_limits(&self.translation, limits, fraction),
+            &self.rotation,
+            limits,
+            fraction,
+        )
+    }
+}
+
 impl PrecisionServo {
-    /// Joint velocities (rad/s, before any limit scaling) towards `target`.
+    /// The command (rad/s, before any limit scaling) towards `target`, the tool turning to
+    /// `orientation` if given (else straight down, its yaw as it is).
     pub fn command(
         &self,
         kinematics: &ArmKinematics,
         q: &JointVector,
         target: &Point3<f64>,
-    ) -> JointVector {
+        orientation: Option<&UnitQuaternion<f64>>,
+    ) -> ServoCommand {
         let pose = kinematics.tcp_pose(q);
         let tcp = Point3::from(pose.translation.vector);
         let error = target - tcp;
@@ -59,7 +85,21 @@ impl PrecisionServo {
         } else {
             Vector3::zeros()
         };
-        self.joint_rates(kinematics, q, v, self.tool_down_rate(&pose))
+        match orientation {
+            None => ServoCommand {
+                translation: self.joint_rates(kinematics, q, v, self.tool_down_rate(&pose)),
+                rotation: [0.0; ARM_DOF],
+            },
+            Some(want) => ServoCommand {
+                translation: self.joint_rates(kinematics, q, v, Vector3::zeros()),
+                rotation: self.joint_rates(
+                    kinematics,
+                    q,
+                    Vector3::zeros(),
+                    self.turn_rate(&pose, want),
+                ),
+            },
+        }
     }
 
     /// Joint velocities that turn the tool towards straight down and leave the TCP where
@@ -68,6 +108,43 @@ impl PrecisionServo {
     pub fn turn_tool_down(&self, kinematics: &ArmKinematics, q: &JointVector) -> JointVector {
         let pose = kinematics.tcp_pose(q);
         self.joint_rates(kinematics, q, Vector3::zeros(), self.tool_down_rate(&pose))
+    }
+
+    /// The roll joint's velocity turning the tool's yaw to `yaw` (the other joints still):
+    /// in free space the reach policy leaves the roll joint idle, so a grasp's yaw is
+    /// reached on the way there, the servo left with little to turn.
+    pub fn turn_roll_to_yaw(
+        &self,
+        kinematics: &ArmKinematics,
+        q: &JointVector,
+        roll_joint: usize,
+        yaw: f64,
+    ) -> JointVector {
+        let error = yaw_difference(yaw, tool_yaw(&kinematics.tcp_pose(q)));
+        let rate = (self.orientation_gain * error.abs())
+            .min((2.0 * self.angular_deceleration * error.abs()).sqrt())
+            .copysign(error);
+        let mut v = [0.0; ARM_DOF];
+        v[roll_joint] = rate / roll_yaw_rate(kinematics, q, roll_joint);
+        v
+    }
+
+    /// The tool's angular velocity towards `want` along the shortest rotation, at the rate
+    /// that stops it there at the angular deceleration.
+    fn turn_rate(
+        &self,
+        pose: &nalgebra::Isometry3<f64>,
+        want: &UnitQuaternion<f64>,
+    ) -> Vector3<f64> {
+        // The rotation still to go, in the base frame (world-frame angular velocity).
+        let error = (want * pose.rotation.inverse()).scaled_axis();
+        let angle = error.norm();
+        if angle < 1e-12 {
+            return Vector3::zeros();
+        }
+        let rate =
+            (self.orientation_gain * angle).min((2.0 * self.angular_deceleration * angle).sqrt());
+        error * (rate / angle)
     }
 
     /// Angular velocity turning the tool axis to straight down, perpendicular to the axis
@@ -101,6 +178,22 @@ impl PrecisionServo {
             None => Vector6::zeros(),
         };
         std::array::from_fn(|i| if dq[i].is_finite() { dq[i] } else { 0.0 })
+    }
+}
+
+/// How fast the tool's yaw turns per unit of the roll joint at `q` (±1 with the tool down:
+/// the joint's axis is the tool's; 1 when the tool is too far from down to tell).
+pub fn roll_yaw_rate(kinematics: &ArmKinematics, q: &JointVector, roll_joint: usize) -> f64 {
+    let mut turned = *q;
+    turned[roll_joint] += 0.1;
+    let rate = yaw_difference(
+        tool_yaw(&kinematics.tcp_pose(&turned)),
+        tool_yaw(&kinematics.tcp_pose(q)),
+    ) / 0.1;
+    if rate.abs() > 0.5 {
+        rate
+    } else {
+        1.0
     }
 }
 

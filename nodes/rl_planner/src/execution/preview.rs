@@ -8,6 +8,10 @@
 //! The gripper and what it holds are modelled by [`PlanningScene`]. A preview that ends for another reason than a
 //! predicted contact (a timeout, an empty grasp) does not refuse the plan: physics, not
 //! this model, decides those, and the live executor reports them.
+//!
+//! [`MotionPreview::prepare`] is what a plan goes through on arrival: its grasps get their
+//! poses ([`super::grasp`]), best first, and the first whose motion keeps clear is the
+//! plan that runs — a repair before a refusal.
 
 use arm_cell::planning_scene::{PlanningScene, FINGER_OPEN, FINGER_SPEED};
 use arm_cell::Scene;
@@ -15,6 +19,7 @@ use arm_model::collision::{ArmBody, Clearance, ClearanceMargins};
 use arm_model::{JointVector, KinematicArm, ARM_DOF};
 
 use super::executor::{JointFeedback, StatusEvent, SubgoalExecutor, TaskOutcome};
+use super::grasp::GraspPlanner;
 use super::plan::ExecutionPlan;
 
 /// A step of the previewed motion that comes within a margin.
@@ -28,6 +33,9 @@ pub struct PredictedContact {
     pub q: JointVector,
     /// When, from the start of the plan (s).
     pub at: f64,
+    /// The grasp poses previewed, each with a contact (this one is the best-ranked's);
+    /// 1 when the plan has no grasp to choose.
+    pub poses_tried: usize,
 }
 
 impl std::fmt::Display for PredictedContact {
@@ -43,7 +51,15 @@ impl std::fmt::Display for PredictedContact {
             self.clearance.object,
             self.at,
             self.clearance.margin
-        )
+        )?;
+        if self.poses_tried > 1 {
+            write!(
+                f,
+                "; so would the grasp's {} other poses",
+                self.poses_tried - 1
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -67,12 +83,15 @@ const CLOSED_BELOW: f64 = FINGER_OPEN - 0.005;
 pub struct MotionPreview {
     executor: SubgoalExecutor,
     cell: PlanningScene,
+    /// Chooses the grasps' poses for [`Self::prepare`].
+    pub grasps: GraspPlanner,
     arm: KinematicArm,
     pub margins: ClearanceMargins,
     /// Control period of the live executor (s).
     pub period: f64,
     /// Longest motion previewed (s).
     pub max_duration: f64,
+
     /// The preview's own clock, always increasing (the executor's acceleration limit
     /// looks at the time of its last command).
     clock: f64,
@@ -88,13 +107,44 @@ impl MotionPreview {
     ) -> Self {
         Self {
             executor,
+            grasps: GraspPlanner::new(body.clone()),
             cell: PlanningScene::new(body, &Scene::default()),
             arm,
             margins,
             period,
             max_duration: 120.0,
+
             clock: 0.0,
         }
+    }
+
+    /// The plan as it will run from `start` in `scene`, and its previewed motion: each grasp
+    /// taken in the best-ranked of its poses whose motion keeps clear. When none does, the
+    /// contact of the best-ranked one.
+    pub fn prepare(
+        &mut self,
+        plan: &ExecutionPlan,
+        scene: &Scene,
+        start: &JointFeedback,
+    ) -> Result<(ExecutionPlan, PreviewOutcome), Box<PredictedContact>> {
+        let grasps = self.grasps.grasps(plan, scene, &start.q, &self.margins);
+        let ranks = grasps.iter().map(|g| g.poses.len()).max().unwrap_or(1);
+        let mut refused: Option<Box<PredictedContact>> = None;
+        for rank in 0..ranks {
+            let mut candidate = plan.clone();
+            for grasp in &grasps {
+                grasp.apply(&mut candidate, rank);
+            }
+            match self.run(&candidate, scene, start) {
+                Ok(outcome) => return Ok((candidate, outcome)),
+                Err(contact) => {
+                    refused.get_or_insert(contact);
+                }
+            }
+        }
+        let mut contact = refused.expect("at least one preview ran");
+        contact.poses_tried = ranks;
+        Err(contact)
     }
 
     /// Runs `plan` from `start` (the arm's latest joint state) in `scene`.
@@ -192,6 +242,7 @@ impl MotionPreview {
                         clearance: contact.clearance,
                         q: contact.q,
                         at: now - t0,
+                        poses_tried: 1,
                     }));
                 }
             }
