@@ -94,6 +94,18 @@ fn run(
     limit: f64,
     fingers: &[f64],
 ) -> Option<(TaskOutcome, f64, [f64; ARM_DOF])> {
+    run_watching(exec, arm, t, limit, fingers, |_| {})
+}
+
+/// The same, calling `watch` with the arm after every control period.
+fn run_watching(
+    exec: &mut SubgoalExecutor,
+    arm: &mut Arm,
+    t: &mut f64,
+    limit: f64,
+    fingers: &[f64],
+    mut watch: impl FnMut(&Arm),
+) -> Option<(TaskOutcome, f64, [f64; ARM_DOF])> {
     let end = *t + limit;
     let mut last = [0.0; ARM_DOF];
     while *t < end {
@@ -107,6 +119,7 @@ fn run(
         }
         arm.advance(&last, DT);
         *t += DT;
+        watch(arm);
     }
     None
 }
@@ -345,22 +358,10 @@ fn a_vertical_approach_goes_straight_down() {
         },
         t,
     );
-    let end = t + 20.0;
     let mut worst: f64 = 0.0;
-    let mut last = [0.0; ARM_DOF];
-    let mut done = None;
-    while t < end && done.is_none() {
-        exec.on_feedback(feedback(&arm, &[], t));
-        let tick = exec.tick(t);
-        if let Some(v) = tick.velocity {
-            last = v;
-        }
-        done = finished(&tick.events);
-        arm.advance(&last, DT);
-        t += DT;
-        let tcp = arm.tcp_position();
-        worst = worst.max((tcp.xy() - start.xy()).norm());
-    }
+    let done = run_watching(&mut exec, &mut arm, &mut t, 20.0, &[], |arm| {
+        worst = worst.max((arm.tcp_position().xy() - start.xy()).norm());
+    });
     assert_eq!(done.map(|d| d.0), Some(TaskOutcome::Succeeded));
     assert!(worst < 0.01, "the descent strayed {worst:.4} m sideways");
 }
@@ -408,22 +409,16 @@ fn a_grasp_with_a_planned_orientation_ends_with_the_tool_turned_and_leaning_as_p
         },
         t,
     );
-    let end = t + 20.0;
-    let (mut last, mut done, mut worst) = ([0.0; ARM_DOF], None, 0.0f64);
-    while t < end && done.is_none() {
-        exec.on_feedback(feedback(&arm, &[], t));
-        let tick = exec.tick(t);
-        if let Some(v) = tick.velocity {
-            last = v;
-        }
-        done = finished(&tick.events);
-        arm.advance(&last, DT);
-        t += DT;
-        let pose = arm.tcp_pose();
-        worst = worst.max(pose.rotation.angle_to(&tool.rotation()));
-        assert!((arm.tcp_position().xy() - start.xy()).norm() < 0.01);
-    }
+    let (mut worst, mut strayed) = (0.0f64, 0.0f64);
+    let done = run_watching(&mut exec, &mut arm, &mut t, 20.0, &[], |arm| {
+        worst = worst.max(arm.tcp_pose().rotation.angle_to(&tool.rotation()));
+        strayed = strayed.max((arm.tcp_position().xy() - start.xy()).norm());
+    });
     assert_eq!(done.map(|d| d.0), Some(TaskOutcome::Succeeded));
+    assert!(
+        strayed < 0.01,
+        "the descent strayed {strayed:.4} m sideways"
+    );
     let grasp = arm.tcp_pose();
     assert!(
         (Point3::from(grasp.translation.vector) - Point3::new(0.40, 0.25, 0.02)).norm() < 0.005
