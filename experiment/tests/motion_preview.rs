@@ -153,6 +153,22 @@ fn rl_planner_takes_such_a_plan_with_a_leaning_grasp_and_refuses_one_no_grasp_sa
         "the first sub-goal goes above the block with the tool leaning: {said:?}"
     );
 
+    // With no lean allowed (`max_grasp_tilt` 0, set live), the four upright yaws keep the
+    // forearm where it meets the pillar: refused.
+    let Setup { preview, .. } = setup();
+    let mut node = node_at_home(&model, preview, margins, &scene);
+    let mut params = RlPlannerParams::defaults(&AssetRoot::locate().unwrap());
+    params.max_grasp_tilt = 0.0;
+    node.reconfigure(&params);
+    let refused = node
+        .on_plan(&msg, 0.01)
+        .expect_err("no upright grasp keeps clear");
+    assert!(
+        refused.reason.contains("link4") && refused.reason.contains("3 other poses"),
+        "{}",
+        refused.reason
+    );
+
     // With an arm margin (8 cm) no pose of this grasp keeps on the descent, the plan is
     // refused and nothing moves.
     let Setup { preview, .. } = setup();
