@@ -195,6 +195,11 @@ struct Watch {
 impl Watch {
     /// Takes in the commands and scenes that arrived; `active`/`executing` as for the task.
     fn pump(&mut self, active: bool, executing: bool) {
+        if !executing {
+            // An interval spans one execution: the gap to the next task's first command is
+            // not one (it made the maximum the time between tasks, ~2 s).
+            self.last_command = None;
+        }
         while let Ok(Some((c, _))) = self.commands.take() {
             self.commands_seen += 1;
             let now = Instant::now();
