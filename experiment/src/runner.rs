@@ -9,14 +9,10 @@ use std::path::{Path, PathBuf};
 use arm_cell::task::DEFAULT_TOLERANCE;
 use arm_cell::Workspace;
 use arm_cell::{ObjectKind, Scene};
-use arm_model::collision::ArmBody;
-use arm_model::KinematicArm;
 use arm_model::{ArmKinematics, RobotModel};
 use arm_planner_msgs::convert::subgoal_array;
 use arm_planner_msgs::std_msgs;
-use rl_planner::execution::{
-    ExecutionConfig, ExecutionPlan, MotionPreview, PlanChecker, SubgoalExecutor,
-};
+use rl_planner::execution::{ExecutionConfig, ExecutionPlan, PlanChecker};
 use rl_planner::ActorCritic;
 use rl_training::pick_place::run_pick_place;
 use serde::{Deserialize, Serialize};
@@ -378,25 +374,15 @@ pub fn run(
         message: e.to_string(),
     })?;
     let mut fusion = if config.methods.contains(&Method::Fusion) {
-        // rl_planner's own defaults for what the node configures: the preview's margins
-        // and control period.
+        // rl_planner's own defaults for what the node configures: the preview's margins,
+        // control period and largest grasp lean.
         let params = rl_planner::RlPlannerParams::defaults(&assets);
-        let preview = MotionPreview::new(
-            SubgoalExecutor::new(
-                ExecutionConfig::default(),
-                load_policy(&config.reach_policy)?,
-                &model,
-            ),
-            ArmBody::new(&model).map_err(|e| ExperimentError::Load {
+        let preview = params
+            .motion_preview(&model, load_policy(&config.reach_policy)?)
+            .map_err(|e| ExperimentError::Load {
                 path: config.urdf.clone(),
                 message: e.to_string(),
-            })?,
-            KinematicArm::from_model(&model),
-            params.clearance_margins(),
-            1.0 / params.control_rate,
-        );
-        let mut preview = preview;
-        preview.grasps.max_tilt = params.max_grasp_tilt;
+            })?;
         Some(Fusion::new(
             &model,
             load_policy(&config.reach_policy)?,

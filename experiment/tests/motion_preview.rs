@@ -8,8 +8,8 @@
 //! in the gripper.
 
 use arm_cell::{AssetRoot, Scene, HOME};
-use arm_model::collision::{ArmBody, ClearanceMargins};
-use arm_model::{KinematicArm, RobotModel};
+use arm_model::collision::ClearanceMargins;
+use arm_model::RobotModel;
 use arm_planner_experiment::runner::{plan_checker, planning_scene, prepare};
 use arm_planner_experiment::{ExperimentConfig, ScenarioConfig};
 use arm_planner_msgs::arm_planner_msgs as apm;
@@ -32,13 +32,7 @@ fn setup() -> Setup {
     let model = RobotModel::from_urdf_file(assets.urdf()).unwrap();
     let policy = ActorCritic::load_with_card(&model, &assets.policy("reach")).unwrap();
     let params = RlPlannerParams::defaults(&assets);
-    let preview = MotionPreview::new(
-        SubgoalExecutor::new(params.execution_config(), policy, &model),
-        ArmBody::new(&model).unwrap(),
-        KinematicArm::from_model(&model),
-        params.clearance_margins(),
-        1.0 / params.control_rate,
-    );
+    let preview = params.motion_preview(&model, policy).unwrap();
     Setup { model, preview }
 }
 

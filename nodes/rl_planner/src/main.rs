@@ -9,13 +9,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 use arm_cell::{AssetRoot, TaskState};
-use arm_model::collision::ArmBody;
-use arm_model::{KinematicArm, RobotModel};
+use arm_model::RobotModel;
 use arm_planner_msgs::arm_planner_msgs as apm;
 use arm_planner_msgs::convert::task_status;
 use arm_planner_msgs::sensor_msgs;
 use arm_planner_runtime::{header, qos, RosNode};
-use rl_planner::execution::{ExecutorTick, MotionPreview, SubgoalExecutor};
+use rl_planner::execution::{ExecutorTick, SubgoalExecutor};
 use rl_planner::node::{status_message, JointMap};
 use rl_planner::{ActorCritic, ExecutionNode, RlPlannerParams};
 
@@ -34,14 +33,7 @@ fn main() -> Result<()> {
     let executor = SubgoalExecutor::new(params.execution_config(), policy, &model);
     // The preview runs the same policy on its own executor, so a running task is untouched.
     let preview_policy = ActorCritic::load_with_card(&model, &PathBuf::from(&params.reach_policy))?;
-    let mut preview = MotionPreview::new(
-        SubgoalExecutor::new(params.execution_config(), preview_policy, &model),
-        ArmBody::new(&model)?,
-        KinematicArm::from_model(&model),
-        params.clearance_margins(),
-        1.0 / params.control_rate,
-    );
-    preview.grasps.max_tilt = params.max_grasp_tilt;
+    let preview = params.motion_preview(&model, preview_policy)?;
     let mut exec = ExecutionNode::new(
         executor,
         checker,

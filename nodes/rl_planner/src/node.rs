@@ -4,14 +4,16 @@
 //! messages to publish coming out of [`ExecutionNode`]. Time is passed in.
 
 use arm_cell::{AssetRoot, Scene, TaskState, Workspace};
-use arm_model::collision::ClearanceMargins;
-use arm_model::{ArmKinematics, RobotModel, ARM_DOF};
+use arm_model::collision::{ArmBody, BodyError, ClearanceMargins};
+use arm_model::{ArmKinematics, KinematicArm, RobotModel, ARM_DOF};
 use arm_planner_msgs::arm_planner_msgs as apm;
 use arm_planner_msgs::convert::{self, header, task_status};
 use arm_planner_msgs::{builtin_interfaces, geometry_msgs, sensor_msgs};
 use nalgebra::Point3;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+
+use crate::ActorCritic;
 
 use crate::execution::{
     ExecutionConfig, ExecutorTick, JointFeedback, MotionPreview, PlanChecker, StatusEvent,
@@ -111,6 +113,24 @@ impl RlPlannerParams {
             gripper_timeout: self.gripper_timeout,
             ..ExecutionConfig::default()
         }
+    }
+
+    /// The preview a plan's motion goes through on arrival (its own executor running
+    /// `policy`, a second copy of the live one, with these parameters).
+    pub fn motion_preview(
+        &self,
+        model: &RobotModel,
+        policy: ActorCritic,
+    ) -> Result<MotionPreview, BodyError> {
+        let mut preview = MotionPreview::new(
+            SubgoalExecutor::new(self.execution_config(), policy, model),
+            ArmBody::new(model)?,
+            KinematicArm::from_model(model),
+            self.clearance_margins(),
+            1.0 / self.control_rate,
+        );
+        preview.grasps.max_tilt = self.max_grasp_tilt;
+        Ok(preview)
     }
 
     /// What every plan is checked against on arrival.

@@ -156,7 +156,8 @@ impl GraspPlanner {
             else {
                 continue;
             };
-            let natural = self.kinematics.tcp_pose(&arrival.q).rotation;
+            let arrival_pose = self.kinematics.tcp_pose(&arrival.q);
+            let natural = arrival_pose.rotation;
             let roll = roll_yaw_rate(&self.kinematics, &arrival.q, ARM_DOF - 1);
             let mut poses = Vec::new();
             for k in 0..4 {
@@ -165,9 +166,7 @@ impl GraspPlanner {
                 // Straight down at another yaw is the arrival turned by the last joint alone.
                 let mut upright = arrival.q;
                 upright[ARM_DOF - 1] = self.roll_within_limits(
-                    arrival.q[ARM_DOF - 1]
-                        + yaw_difference(yaw, tool_yaw(&self.kinematics.tcp_pose(&arrival.q)))
-                            / roll,
+                    arrival.q[ARM_DOF - 1] + yaw_difference(yaw, tool_yaw(&arrival_pose)) / roll,
                 );
                 let tilts = TILTS_DEG
                     .iter()
