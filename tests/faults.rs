@@ -262,31 +262,18 @@ fn a_stall_of_joint_states_stops_the_task_and_the_arm() {
     let resumed = now();
     signal(pid, "CONT");
     let (failed_at, msg) = assert_failed_on_stale_joint_states(&mut m, &id, end, stalled);
-    // After SIGCONT, rustdds 0.15.1 may have ended its threads (poll() saw EINTR): then the
-    // node must not linger deaf to the graph but exit (runtime's dds_health), and a
-    // restarted one takes over at rest. Otherwise the arm must be at rest at once.
-    match sim.child.try_wait().unwrap() {
-        None => {
-            assert_rest_within(&m, resumed, now(), "joint states stalled, then resumed");
-            eprintln!(
-                "stall: FAILED {:.2} s into it ({msg}); sim_node carried on",
-                failed_at - stalled
-            );
-        }
-        Some(status) => {
-            assert_eq!(
-                status.code(),
-                Some(arm_planner_runtime::dds_health::EXIT_DDS_LOST),
-                "sim_node ended otherwise after the stall: {status:?}"
-            );
-            let _sim2 = restart_sim_at_rest(&mut m, d);
-            eprintln!(
-                "stall: FAILED {:.2} s into it ({msg}); sim_node's DDS died on SIGCONT, it exited \
-                 with code 70, a restarted one is at rest",
-                failed_at - stalled
-            );
-        }
-    }
+    // Regression: rustdds 0.15.1 ended its threads when poll() saw EINTR, as it does after
+    // SIGCONT, and the node exited (runtime's dds_health) to be restarted. The patched
+    // rustdds waits again: sim_node carries on, and the arm is at rest at once.
+    assert!(
+        sim.child.try_wait().unwrap().is_none(),
+        "sim_node ended after SIGSTOP and SIGCONT"
+    );
+    assert_rest_within(&m, resumed, now(), "joint states stalled, then resumed");
+    eprintln!(
+        "stall: FAILED {:.2} s into it ({msg}); sim_node carried on",
+        failed_at - stalled
+    );
 }
 
 /// What the task_planner with an LLM says when the LLM is down, slow or talks nonsense.

@@ -1,10 +1,12 @@
-//! The DDS threads' health. rustdds 0.15.1 ends its event-loop and discovery threads when
-//! poll() fails with EINTR, which Linux returns after a process is stopped and continued
-//! (SIGSTOP/SIGCONT, Ctrl-Z then fg, a debugger) and after a system suspend. The node would
-//! then run on, deaf and mute to the graph: a sim_node that no one hears, an executor that no
-//! command reaches. This watches those threads and ends the process when one is gone, so the
-//! failure is a crash a launcher or operator sees (exit code [`EXIT_DDS_LOST`]) instead.
-//! (Stopping is safe for every node: the arm's own watchdogs act when commands stop.)
+//! The DDS threads' health. rustdds 0.15.1 ended its event-loop and discovery threads when
+//! poll() failed with EINTR, which Linux returns after a process is stopped and continued
+//! (SIGSTOP/SIGCONT, Ctrl-Z then fg, a debugger) and after a system suspend; the patched copy
+//! (vendor/README.md) waits again, and a thread that still ends (another poll error, a panic)
+//! leaves the node running on, deaf and mute to the graph: a sim_node that no one hears, an
+//! executor that no command reaches. This watches those threads and ends the process when
+//! one is gone, so the failure is a crash a launcher or operator sees (exit code
+//! [`EXIT_DDS_LOST`]) instead. (Stopping is safe for every node: the arm's own watchdogs act
+//! when commands stop.)
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -64,10 +66,9 @@ pub fn watch(node_name: String) {
                 return;
             }
             tracing::error!(
-                "{node_name}: {} of {baseline} DDS threads have ended (rustdds stops them when \
-                 poll() is interrupted, e.g. after SIGSTOP/SIGCONT or a suspend): this node can \
-                 no longer talk to the graph; exiting with code {EXIT_DDS_LOST} so it can be \
-                 restarted",
+                "{node_name}: {} of {baseline} DDS threads have ended (rustdds stops them on a \
+                 failed poll() or a panic; the log above says which): this node can no longer \
+                 talk to the graph; exiting with code {EXIT_DDS_LOST} so it can be restarted",
                 baseline - now
             );
             std::process::exit(EXIT_DDS_LOST);
