@@ -3,7 +3,7 @@ rl_planner:
   ros__parameters:
     control_rate: 60.0
     # Inside this distance of a move_cart target the precision servo finishes the move.
-    precision_radius: 0.05
+    precision_radius: 0.10
     move_timeout: 10.0
     feedback_timeout: 0.2
     gripper_timeout: 3.0

@@ -706,3 +706,174 @@ fn a_roll_turning_to_a_grasp_yaw_does_not_stall_the_reach_policy() {
         );
     }
 }
+
+/// Drives `plan` from `q` on the kinematic arm, calling `watch` with the arm and the
+/// command after every control period; returns the outcome and the time it ended.
+fn run_from(
+    exec: &mut SubgoalExecutor,
+    arm: &mut Arm,
+    q: &[f64; ARM_DOF],
+    plan: ExecutionPlan,
+    mut watch: impl FnMut(&Arm, f64),
+) -> (TaskOutcome, f64) {
+    arm.reset(q).unwrap();
+    let mut t = 0.0;
+    exec.submit(plan, t);
+    let mut last = [0.0; ARM_DOF];
+    while t < 20.0 {
+        exec.on_feedback(feedback(arm, &[], t));
+        let tick = exec.tick(t);
+        if let Some(v) = tick.velocity {
+            last = v;
+        }
+        if let Some((outcome, _)) = finished(&tick.events) {
+            return (outcome, t);
+        }
+        arm.advance(&last, DT);
+        t += DT;
+        watch(arm, t);
+    }
+    panic!("the plan did not end within 20 s");
+}
+
+/// Where the arm is after a move to `(x, y, z)` from HOME (tool down, at rest).
+fn configuration_at(model: &RobotModel, x: f64, y: f64, z: f64) -> [f64; ARM_DOF] {
+    let (_, mut exec) = setup();
+    let mut arm = Arm::new(model);
+    let plan = ExecutionPlan {
+        task_id: "place".into(),
+        steps: vec![move_to(x, y, z, 0.003)],
+    };
+    let (outcome, _) = run_from(&mut exec, &mut arm, &HOME, plan, |_, _| {});
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+    arm.joint_positions()
+}
+
+/// The transits of a pick: from above a block to above a bin across the table, and back.
+const TRANSITS: [([f64; 3], [f64; 3]); 3] = [
+    ([0.40, -0.25, 0.20], [0.30, 0.35, 0.20]),
+    ([0.30, 0.35, 0.20], [0.55, -0.10, 0.20]),
+    ([0.50, 0.20, 0.22], [0.35, -0.35, 0.22]),
+];
+
+/// Moves from HOME to above blocks.
+const APPROACHES: [[f64; 3]; 4] = [
+    [0.40, 0.25, 0.20],
+    [0.45, -0.30, 0.22],
+    [0.30, 0.40, 0.20],
+    [0.60, 0.05, 0.25],
+];
+
+/// Regression: the tool-down turn used only the speed the policy left free, so on a
+/// transit, with the base joint at its limit, the tilt the policy's wrist built up was
+/// undone only when the policy slowed near the target — every joint busy turning, the TCP
+/// all but still for up to 0.5 s (experiment seed 31, scene 0: 1.25 s for a 0.7 m
+/// transit, 0.5 s of it within 10 cm). The turn now shares the speed with the policy.
+#[test]
+fn a_transit_keeps_the_tool_down_on_the_way_rather_than_righting_it_at_the_end() {
+    let (model, mut exec) = setup();
+    let mut arm = Arm::new(&model);
+    for (from, to) in TRANSITS {
+        let q = configuration_at(&model, from[0], from[1], from[2]);
+        let target = Point3::from(to);
+        let plan = ExecutionPlan {
+            task_id: "transit".into(),
+            steps: vec![move_to(to[0], to[1], to[2], 0.01)],
+        };
+        let radius = exec.config.precision_radius;
+        let mut worst: f64 = 0.0;
+        let (outcome, _) = run_from(&mut exec, &mut arm, &q, plan, |arm, _| {
+            if (arm.tcp_position() - target).norm() > radius {
+                let tool_z = arm.tcp_pose().rotation * nalgebra::Vector3::z();
+                worst = worst.max(tool_z.angle(&-nalgebra::Vector3::z()));
+            }
+        });
+        assert_eq!(outcome, TaskOutcome::Succeeded);
+        assert!(
+            worst < 0.15,
+            "{from:?} -> {to:?}: the tool tilted {worst:.3} rad on the way"
+        );
+    }
+}
+
+/// The reach policy decides where the arm goes; the executor drives it there at the
+/// joints' limits: after the acceleration, the fastest joint is at its limit wherever the
+/// policy has the arm. As trained, the policy slows down from about 15 cm out: on the
+/// approach from HOME to (0.45, -0.30) the arm was at its limits in 11 of 22 periods.
+#[test]
+fn under_the_policy_the_arm_moves_at_its_joints_velocity_limits() {
+    let (model, mut exec) = setup();
+    let mut arm = Arm::new(&model);
+    let limits = model.arm_limits().map(|l| l.velocity);
+    let moves = APPROACHES.into_iter().map(|to| (HOME, to)).chain(
+        TRANSITS
+            .into_iter()
+            .map(|(from, to)| (configuration_at(&model, from[0], from[1], from[2]), to)),
+    );
+    for (q, to) in moves {
+        let target = Point3::from(to);
+        let plan = ExecutionPlan {
+            task_id: "move".into(),
+            steps: vec![move_to(to[0], to[1], to[2], 0.01)],
+        };
+        // The policy's part of the move only: its trained success radius is the servo's
+        // here, and the arm needs 3 cm to slow down for the servo.
+        exec.config.precision_radius = 0.05;
+        let free = exec.config.precision_radius + 0.03;
+        let (mut ticks, mut at_limit) = (0, 0);
+        let (outcome, _) = run_from(&mut exec, &mut arm, &q, plan, |arm, t| {
+            if t > 0.2 && (arm.tcp_position() - target).norm() > free {
+                ticks += 1;
+                let fastest = (0..ARM_DOF)
+                    .map(|i| arm.joint_velocities()[i].abs() / limits[i])
+                    .fold(0.0, f64::max);
+                if fastest > 0.95 {
+                    at_limit += 1;
+                }
+            }
+        });
+        assert_eq!(outcome, TaskOutcome::Succeeded);
+        assert!(ticks > 10, "to {to:?}: only {ticks} periods in free space");
+        assert!(
+            at_limit as f64 >= 0.8 * ticks as f64,
+            "to {to:?}: at the limit in {at_limit} of {ticks} periods"
+        );
+    }
+}
+
+/// Regression: the servo's turn to a grasp's orientation used only the speed the descent
+/// left, and a vertical descent holds a wrist joint at its limit, so a yaw still to turn
+/// waited for the descent's end (+0.3 s on such grasps). The turn about the tool's own axis
+/// is the roll joint's alone, which the descent does not use.
+#[test]
+fn a_grasp_yaw_turns_during_the_descent_not_after_it() {
+    let (model, mut exec) = setup();
+    let mut arm = Arm::new(&model);
+    let above = configuration_at(&model, 0.40, 0.25, 0.27);
+    let yaw = arm_model::tool_yaw(&arm.kinematics.tcp_pose(&above));
+    let mut took = Vec::new();
+    for turn in [0.0, 0.5] {
+        let plan = ExecutionPlan {
+            task_id: "descend".into(),
+            steps: vec![PlannedStep::MoveCart {
+                target: Point3::new(0.40, 0.25, 0.02),
+                tolerance: 0.005,
+                speed_scale: 1.0,
+                description: "grasp".into(),
+                tool: Some(ToolOrientation {
+                    yaw: yaw + turn,
+                    tilt: 0.0,
+                }),
+            }],
+        };
+        let (outcome, t) = run_from(&mut exec, &mut arm, &above, plan, |_, _| {});
+        assert_eq!(outcome, TaskOutcome::Succeeded);
+        took.push(t);
+    }
+    assert!(
+        took[1] <= took[0] + 0.05,
+        "the descent took {:.3} s with a 0.5 rad yaw to turn, {:.3} s without",
+        took[1],
+        took[0]
+    );
+}

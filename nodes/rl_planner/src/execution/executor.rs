@@ -7,7 +7,7 @@ use serde::Deserialize;
 
 use super::joint_move::JointMove;
 use super::plan::{ExecutionPlan, PlannedStep};
-use super::precision::{add_within_limits, scale_to_limits, PrecisionServo};
+use super::precision::{scale_to_limits, PrecisionServo};
 use crate::policy::{observation, ActorCritic};
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -62,7 +62,7 @@ pub struct ExecutionConfig {
 impl Default for ExecutionConfig {
     fn default() -> Self {
         ExecutionConfig {
-            precision_radius: 0.05,
+            precision_radius: 0.10,
             precision: PrecisionServo::default(),
             stall_timeout: 0.5,
             stall_progress: 0.005,
@@ -199,6 +199,27 @@ fn tool_roll_joint(kinematics: &ArmKinematics) -> Option<usize> {
     let moved = (kinematics.tcp_position(&turned) - kinematics.tcp_position(&HOME)).norm();
     (moved < 1e-9).then_some(last)
 }
+
+/// The policy's command at the speed the move allows: the fastest joint at its limit
+/// (times `fraction`), every joint in the proportion the policy chose. The policy decides
+/// where the arm goes; how fast is the executor's (a time scaling, as a planner's path gets
+/// one): as trained, the reach policy slows down from 15 cm out, which is right for the
+/// last centimetres and the servo takes those. A command too small to carry a direction
+/// is left as it is.
+fn at_full_speed(v: &JointVector, limits: &JointVector, fraction: f64) -> JointVector {
+    let worst = (0..ARM_DOF)
+        .map(|i| v[i].abs() / (limits[i] * fraction))
+        .fold(0.0, f64::max);
+    if worst >= MIN_POLICY_SPEED {
+        v.map(|x| x / worst)
+    } else {
+        *v
+    }
+}
+
+/// The smallest policy command (as a fraction of the joint limits) that is scaled up to full
+/// speed.
+const MIN_POLICY_SPEED: f64 = 0.05;
 
 fn max_abs(v: &JointVector) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
@@ -524,7 +545,13 @@ impl SubgoalExecutor {
                     let orientation = tool.map(|t| t.rotation());
                     self.config
                         .precision
-                        .command(&self.kinematics, &fb.q, target, orientation.as_ref())
+                        .command(
+                            &self.kinematics,
+                            &fb.q,
+                            target,
+                            orientation.as_ref(),
+                            self.roll_joint,
+                        )
                         .within_limits(&self.velocity_limits, *speed_scale)
                 } else {
                     let (mut seen, mut seen_rate) = (fb.q, fb.qdot);
@@ -538,31 +565,41 @@ impl SubgoalExecutor {
                         Err(e) => return self.fail(format!("policy: {e}"), now),
                     };
                     let keep = |i: usize, v: f64| if Some(i) == self.roll_joint { 0.0 } else { v };
-                    let policy = scale_to_limits(
+                    let policy = at_full_speed(
                         &std::array::from_fn(|i| keep(i, a[i] as f64 * self.velocity_limits[i])),
                         &self.velocity_limits,
                         *speed_scale,
                     );
                     if self.config.tool_down_in_free_space {
-                        // Only with the speed the policy leaves free: the transit is not slowed.
                         let down = self
                             .config
                             .precision
                             .turn_tool_down(&self.kinematics, &fb.q);
-                        let mut turn: JointVector = std::array::from_fn(|i| keep(i, down[i]));
+                        // The tool-down turn shares the speed with the policy's motion (scaled
+                        // together): held back until the policy slowed, as it was, the tilt the
+                        // policy's wrist builds up on a transit was undone only at its end —
+                        // the TCP all but still for up to 0.5 s, every joint busy turning.
+                        let mut v = scale_to_limits(
+                            &std::array::from_fn(|i| keep(i, policy[i] + down[i])),
+                            &self.velocity_limits,
+                            *speed_scale,
+                        );
                         // A planned grasp's yaw with the roll joint, which the policy leaves
-                        // idle; the rest of its orientation is the servo's, near the block
-                        // (the policy, trained with the wrist as the tool-down turn leaves
-                        // it, stalls when the wrist leans under it).
+                        // idle and the TCP does not depend on: at that joint's own limit,
+                        // whatever the others do. The rest of the grasp's orientation is the
+                        // servo's, near the block (the policy, trained with the wrist as the
+                        // tool-down turn leaves it, stalls when the wrist leans under it).
                         if let (Some(t), Some(r)) = (tool, self.roll_joint) {
-                            turn[r] = self.config.precision.turn_roll_to_yaw(
+                            let limit = self.velocity_limits[r] * *speed_scale;
+                            v[r] = self.config.precision.turn_roll_to_yaw(
                                 &self.kinematics,
                                 &fb.q,
                                 r,
                                 t.yaw,
-                            )[r];
+                            )[r]
+                                .clamp(-limit, limit);
                         }
-                        add_within_limits(&policy, &turn, &self.velocity_limits, *speed_scale)
+                        v
                     } else {
                         policy
                     }

@@ -6,7 +6,9 @@
 //! the wrist away is a tool that leans: tilted about the fingers' own axis, so that the
 //! pads still meet two of the block's faces flat, the wrist shifts a few centimetres
 //! across. A parallel gripper meets a cube's faces at four yaws (the block's own and its
-//! quarter turns); leaning towards a yaw's heading, each yaw and tilt is a grasp.
+//! quarter turns), and each yaw and lean towards its heading is a grasp. Its fingers are
+//! alike, so a leaning grasp is also taken at the yaw half a turn round, leaning back: the
+//! one nearer the arm's arrival is tried, the wrist turning at most a quarter turn.
 //!
 //! Each grasp is ranked by the clearance over the margins of the arm's configurations
 //! along the approach and the descent (inverse kinematics, seeded along the path as the
@@ -163,19 +165,42 @@ impl GraspPlanner {
             for k in 0..4 {
                 let yaw =
                     yaw_difference(block.yaw + f64::from(k) * std::f64::consts::FRAC_PI_2, 0.0);
-                // Straight down at another yaw is the arrival turned by the last joint alone.
-                let mut upright = arrival.q;
-                upright[ARM_DOF - 1] = self.roll_within_limits(
-                    arrival.q[ARM_DOF - 1] + yaw_difference(yaw, tool_yaw(&arrival_pose)) / roll,
-                );
                 let tilts = TILTS_DEG
                     .iter()
                     .map(|d| d.to_radians())
                     .filter(|t| *t <= self.max_tilt + 1e-9);
                 for tilt in tilts {
-                    let tool = ToolOrientation { yaw, tilt };
-                    let Some(clearance) = self.along(&path, upright, &tool, &checker, margins)
-                    else {
+                    // The fingers are alike: leaning this way at this yaw is the same grasp as
+                    // leaning back at the yaw half a turn round, the roll joint half a turn
+                    // apart. The one nearer the arrival is taken (the other cost up to a
+                    // further half turn of the wrist, at 1 rad/s, there and back home).
+                    // Upright, both stay: each yaw is tried, and the roll joint half a turn
+                    // round is a fallback that changes what the policy does on the transit
+                    // after the lift (the policy sees that joint; seed 31, scene 148 was
+                    // refused without it).
+                    let tool = [
+                        ToolOrientation { yaw, tilt },
+                        ToolOrientation {
+                            yaw: yaw_difference(yaw + std::f64::consts::PI, 0.0),
+                            tilt: -tilt,
+                        },
+                    ]
+                    .into_iter()
+                    .take(if tilt > 0.0 { 2 } else { 1 })
+                    .min_by(|a, b| {
+                        natural
+                            .angle_to(&a.rotation())
+                            .total_cmp(&natural.angle_to(&b.rotation()))
+                    })
+                    .expect("one orientation at least");
+                    // Straight down at another yaw is the arrival turned by the last joint
+                    // alone: the IK's seed.
+                    let mut seed = arrival.q;
+                    seed[ARM_DOF - 1] = self.roll_within_limits(
+                        arrival.q[ARM_DOF - 1]
+                            + yaw_difference(tool.yaw, tool_yaw(&arrival_pose)) / roll,
+                    );
+                    let Some(clearance) = self.along(&path, seed, &tool, &checker, margins) else {
                         continue;
                     };
                     poses.push(GraspPose {
@@ -189,7 +214,7 @@ impl GraspPlanner {
                 let ample = |p: &GraspPose| p.excess().min(AMPLE_CLEARANCE);
                 ample(b)
                     .total_cmp(&ample(a))
-                    .then(a.tool.tilt.total_cmp(&b.tool.tilt))
+                    .then(a.tool.tilt.abs().total_cmp(&b.tool.tilt.abs()))
                     .then(a.turn.total_cmp(&b.turn))
             });
             if !poses.is_empty() {
@@ -380,10 +405,34 @@ mod tests {
             assert!(upright.excess() < 0.0, "{upright:?}");
         }
         let best = &g.poses[0];
-        assert!(best.tool.tilt > 0.0 && best.excess() > 0.0, "{best:?}");
+        assert!(best.tool.tilt != 0.0 && best.excess() > 0.0, "{best:?}");
         // The tool's axis leans towards the pillar, so the wrist above it stands back.
         let axis = best.tool.rotation() * nalgebra::Vector3::z();
         assert!(axis.x < -0.1, "{axis:?}");
+    }
+
+    /// Regression: a lean was tried towards each yaw's heading only, so leaning one way could
+    /// cost the wrist a further half turn (experiment seed 31, scene 2: 1.94 rad to turn
+    /// where the same lean at the yaw half a turn round needed 1.20; the approach and the
+    /// return home took ~2 s longer each). The fingers are alike: of the two, the nearer.
+    #[test]
+    fn a_leaning_grasp_is_taken_at_the_yaw_nearer_the_arms_arrival() {
+        let planner = GraspPlanner::new(body());
+        let grasps = planner.grasps(
+            &grasp_plan(0.45, 0.0),
+            &scene(Some((0.30, 0.2))),
+            &HOME,
+            &MARGINS,
+        );
+        let poses = &grasps[0].poses;
+        assert!(poses.iter().any(|p| p.tool.tilt < 0.0) && poses.iter().any(|p| p.tool.tilt > 0.0));
+        for p in poses.iter().filter(|p| p.tool.tilt != 0.0) {
+            // At most a quarter turn of yaw from the arrival, and the lean.
+            assert!(
+                p.turn <= std::f64::consts::FRAC_PI_2 + p.tool.tilt.abs() + 1e-6,
+                "{p:?}"
+            );
+        }
     }
 
     #[test]

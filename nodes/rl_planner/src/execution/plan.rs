@@ -31,8 +31,8 @@ pub enum PlannedStep {
 
 /// The tool's orientation on a grasp's moves: turned about the vertical to `yaw`
 /// ([`arm_model::tool_yaw`]: the heading of the tool's x axis, the fingers closing across
-/// it), then leaning `tilt` from straight down towards that heading — about the fingers'
-/// own axis, so the pads still meet the block's faces flat.
+/// it), then leaning `tilt` from straight down towards that heading (away from it when
+/// negative) — about the fingers' own axis, so the pads still meet the block's faces flat.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ToolOrientation {
     pub yaw: f64,

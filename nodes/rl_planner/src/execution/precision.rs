@@ -40,26 +40,32 @@ impl Default for PrecisionServo {
     }
 }
 
-/// A servo command in two parts: the translation (with the tool-down correction when no
-/// orientation is planned) and the turn to a planned orientation.
+/// A servo command in three parts: the translation (with the tool-down correction when no
+/// orientation is planned), the turn to a planned orientation that swings the tool's axis,
+/// and the turn about the tool's own axis, which the roll joint makes alone.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ServoCommand {
     pub translation: JointVector,
     pub rotation: JointVector,
+    pub roll: JointVector,
 }
 
 impl ServoCommand {
     /// The joint velocities within `fraction` of `limits`: the translation scaled to fit,
     /// the turn with the speed it leaves free — a planned turn never slows the approach
     /// (at 1 rad/s per joint it would: a 45° turn at the servo's angular rate asks the
-    /// wrist for three times its limit), and it completes as the translation settles.
+    /// wrist for three times its limit), and it completes as the translation settles. The
+    /// roll joint's part is added with its own joint's room only: the translation does not
+    /// use that joint, so a yaw turns while the wrist is saturated by a descent (held back
+    /// with the rest, the grasp's yaw waited for the descent's end: +0.3 s on some grasps).
     pub fn within_limits(&self, limits: &JointVector, fraction: f64) -> JointVector {
-        add_within_limits(
+        let moved = add_within_limits(
             &scale_to_limits(&self.translation, limits, fraction),
             &self.rotation,
             limits,
             fraction,
-        )
+        );
+        add_within_limits(&moved, &self.roll, limits, fraction)
     }
 }
 
@@ -72,6 +78,7 @@ impl PrecisionServo {
         q: &JointVector,
         target: &Point3<f64>,
         orientation: Option<&UnitQuaternion<f64>>,
+        roll_joint: Option<usize>,
     ) -> ServoCommand {
         let pose = kinematics.tcp_pose(q);
         let tcp = Point3::from(pose.translation.vector);
@@ -89,16 +96,29 @@ impl PrecisionServo {
             None => ServoCommand {
                 translation: self.joint_rates(kinematics, q, v, self.tool_down_rate(&pose)),
                 rotation: [0.0; ARM_DOF],
+                roll: [0.0; ARM_DOF],
             },
-            Some(want) => ServoCommand {
-                translation: self.joint_rates(kinematics, q, v, Vector3::zeros()),
-                rotation: self.joint_rates(
-                    kinematics,
-                    q,
-                    Vector3::zeros(),
-                    self.turn_rate(&pose, want),
-                ),
-            },
+            Some(want) => {
+                let w = self.turn_rate(&pose, want);
+                let mut roll = [0.0; ARM_DOF];
+                // The part about the tool's axis goes to the roll joint when its axis is
+                // the tool's.
+                let w = match roll_joint.and_then(|r| Some((r, roll_axis_rate(kinematics, q, r)?)))
+                {
+                    Some((r, rate)) => {
+                        let axis = pose.rotation * Vector3::z();
+                        let about = w.dot(&axis);
+                        roll[r] = about / rate;
+                        w - axis * about
+                    }
+                    None => w,
+                };
+                ServoCommand {
+                    translation: self.joint_rates(kinematics, q, v, Vector3::zeros()),
+                    rotation: self.joint_rates(kinematics, q, Vector3::zeros(), w),
+                    roll,
+                }
+            }
         }
     }
 
@@ -179,6 +199,17 @@ impl PrecisionServo {
         };
         std::array::from_fn(|i| if dq[i].is_finite() { dq[i] } else { 0.0 })
     }
+}
+
+/// How fast the tool turns about its own axis per unit of the roll joint at `q` (±1), or
+/// None when the joint's axis is not the tool's.
+fn roll_axis_rate(kinematics: &ArmKinematics, q: &JointVector, roll_joint: usize) -> Option<f64> {
+    let pose = kinematics.tcp_pose(q);
+    let mut turned = *q;
+    turned[roll_joint] += 0.1;
+    let turn = (kinematics.tcp_pose(&turned).rotation * pose.rotation.inverse()).scaled_axis();
+    let rate = turn.dot(&(pose.rotation * Vector3::z())) / 0.1;
+    (rate.abs() > 0.99 && (turn.norm() / 0.1 - rate.abs()).abs() < 1e-6).then_some(rate)
 }
 
 /// How fast the tool's yaw turns per unit of the roll joint at `q` (±1 with the tool down:
