@@ -40,12 +40,13 @@ pub fn paper(method: Method) -> PaperRow {
     }
 }
 
-/// The fusion targets of issue 7.
-pub const TARGET_SUCCESS: f64 = 0.99;
-pub const TARGET_PATH_RATIO: f64 = 1.10;
-pub const TARGET_TIME_RATIO: f64 = 1.3;
-/// Issue 15's time target: to the acceleration-aware bound.
+/// The experiment's targets (issue 15), on 200 scenes of a seed no test uses: fusion's
+/// success, its tool path against the straight lines, its time against the
+/// acceleration-aware bound; pure RL's success.
+pub const TARGET_SUCCESS: f64 = 0.995;
+pub const TARGET_PATH_RATIO: f64 = 1.20;
 pub const TARGET_TIME_RATIO_ACCEL: f64 = 2.0;
+pub const TARGET_PURE_RL_SUCCESS: f64 = 0.90;
 
 /// Training cost of a method's policies: env steps to the 90 % / 95 % evaluation
 /// thresholds, from the shipped policies' cards.
@@ -125,12 +126,19 @@ pub struct Report {
     pub fusion_targets: Option<TargetCheck>,
 }
 
+/// Each target's measured value and whether it is met; the comparisons with the other
+/// methods are there when those ran.
 #[derive(Clone, Debug, Serialize)]
 pub struct TargetCheck {
     pub success: (f64, bool),
     pub path_ratio: (f64, bool),
-    pub time_ratio: (f64, bool),
     pub time_ratio_accel: (f64, bool),
+    /// Fusion's and pure LLM's mean path and time (the paper's ordering: fusion better).
+    pub shorter_than_pure_llm: Option<(f64, f64, bool)>,
+    pub faster_than_pure_llm: Option<(f64, f64, bool)>,
+    /// Fusion's and pure RL's success.
+    pub more_successful_than_pure_rl: Option<(f64, f64, bool)>,
+    pub pure_rl_success: Option<(f64, bool)>,
 }
 
 fn wilson(successes: usize, n: usize) -> (f64, f64) {
@@ -222,13 +230,28 @@ pub fn summarise(run: &ExperimentRun, training: impl Fn(Method) -> TrainingCost)
         .find(|s| s.method == Method::Fusion)
         .map(|s| {
             let path = s.path_ratio.as_ref().map_or(f64::NAN, |r| r.mean);
-            let time = s.time_ratio.as_ref().map_or(f64::NAN, |r| r.mean);
             let accel = s.time_ratio_accel.as_ref().map_or(f64::NAN, |r| r.mean);
+            let other = |m: Method| summaries.iter().find(|o| o.method == m);
+            let mean = |st: &Option<Stats>| st.as_ref().map_or(f64::NAN, |r| r.mean);
+            let lower = |ours: f64, theirs: f64| (ours, theirs, ours < theirs);
+            let llm = other(Method::PureLlm);
+            let rl = other(Method::PureRl);
             TargetCheck {
                 success: (s.success_rate, s.success_rate >= TARGET_SUCCESS),
                 path_ratio: (path, path <= TARGET_PATH_RATIO),
-                time_ratio: (time, time <= TARGET_TIME_RATIO),
                 time_ratio_accel: (accel, accel <= TARGET_TIME_RATIO_ACCEL),
+                shorter_than_pure_llm: llm
+                    .map(|l| lower(mean(&s.path_length), mean(&l.path_length))),
+                faster_than_pure_llm: llm.map(|l| lower(mean(&s.elapsed), mean(&l.elapsed))),
+                more_successful_than_pure_rl: rl.map(|r| {
+                    (
+                        s.success_rate,
+                        r.success_rate,
+                        s.success_rate > r.success_rate,
+                    )
+                }),
+                pure_rl_success: rl
+                    .map(|r| (r.success_rate, r.success_rate >= TARGET_PURE_RL_SUCCESS)),
             }
         });
     Report {
@@ -321,22 +344,51 @@ pub fn markdown(run: &ExperimentRun, report: &Report) -> String {
     );
     if let Some(t) = &report.fusion_targets {
         let mark = |ok: bool| if ok { "met" } else { "NOT met" };
-        let _ = writeln!(
-            s,
-            "Fusion targets: success {:.1} % (≥ {:.0} %: {}), path {:.2}× straight line (≤ {:.2}×: {}), time {:.2}× time-optimal (≤ {:.1}×: {}), {:.2}× acceleration-aware (≤ {:.1}×: {}).\n",
+        let mut line = format!(
+            "Targets: fusion success {:.1} % (≥ {:.1} %: {}), path {:.2}× straight line (≤ {:.2}×: {}), time {:.2}× acceleration-aware (≤ {:.1}×: {})",
             100.0 * t.success.0,
             100.0 * TARGET_SUCCESS,
             mark(t.success.1),
             t.path_ratio.0,
             TARGET_PATH_RATIO,
             mark(t.path_ratio.1),
-            t.time_ratio.0,
-            TARGET_TIME_RATIO,
-            mark(t.time_ratio.1),
             t.time_ratio_accel.0,
             TARGET_TIME_RATIO_ACCEL,
             mark(t.time_ratio_accel.1)
         );
+        if let Some((ours, theirs, ok)) = t.shorter_than_pure_llm {
+            let _ = write!(
+                line,
+                "; path {ours:.3} m against pure LLM's {theirs:.3} ({})",
+                mark(ok)
+            );
+        }
+        if let Some((ours, theirs, ok)) = t.faster_than_pure_llm {
+            let _ = write!(
+                line,
+                ", time {ours:.2} s against {theirs:.2} ({})",
+                mark(ok)
+            );
+        }
+        if let Some((ours, theirs, ok)) = t.more_successful_than_pure_rl {
+            let _ = write!(
+                line,
+                "; success {:.1} % against pure RL's {:.1} % ({})",
+                100.0 * ours,
+                100.0 * theirs,
+                mark(ok)
+            );
+        }
+        if let Some((rate, ok)) = t.pure_rl_success {
+            let _ = write!(
+                line,
+                "; pure RL {:.1} % (≥ {:.0} %: {})",
+                100.0 * rate,
+                100.0 * TARGET_PURE_RL_SUCCESS,
+                mark(ok)
+            );
+        }
+        let _ = writeln!(s, "{line}.\n");
     }
     for m in report
         .summaries
