@@ -389,18 +389,22 @@ mod tests {
         assert!(best.turn <= std::f64::consts::FRAC_PI_4 + 1e-9);
     }
 
-    #[test]
-    fn next_to_a_pillar_the_best_grasp_leans_so_the_wrist_clears_it() {
+    /// The grasp of a block with a 20 cm pillar between it and the base: straight down, the
+    /// forearm passes through the pillar at every yaw.
+    fn grasp_beside_a_pillar() -> Grasp {
         let planner = GraspPlanner::new(body());
-        // A 20 cm pillar between the base and the block: straight down, the forearm
-        // passes through it at every yaw.
-        let grasps = planner.grasps(
+        let mut grasps = planner.grasps(
             &grasp_plan(0.45, 0.0),
             &scene(Some((0.30, 0.2))),
             &HOME,
             &MARGINS,
         );
-        let g = &grasps[0];
+        grasps.remove(0)
+    }
+
+    #[test]
+    fn next_to_a_pillar_the_best_grasp_leans_so_the_wrist_clears_it() {
+        let g = &grasp_beside_a_pillar();
         for upright in g.poses.iter().filter(|p| p.tool.tilt == 0.0) {
             assert!(upright.excess() < 0.0, "{upright:?}");
         }
@@ -417,14 +421,7 @@ mod tests {
     /// return home took ~2 s longer each). The fingers are alike: of the two, the nearer.
     #[test]
     fn a_leaning_grasp_is_taken_at_the_yaw_nearer_the_arms_arrival() {
-        let planner = GraspPlanner::new(body());
-        let grasps = planner.grasps(
-            &grasp_plan(0.45, 0.0),
-            &scene(Some((0.30, 0.2))),
-            &HOME,
-            &MARGINS,
-        );
-        let poses = &grasps[0].poses;
+        let poses = &grasp_beside_a_pillar().poses;
         assert!(poses.iter().any(|p| p.tool.tilt < 0.0) && poses.iter().any(|p| p.tool.tilt > 0.0));
         for p in poses.iter().filter(|p| p.tool.tilt != 0.0) {
             // At most a quarter turn of yaw from the arrival, and the lean.
