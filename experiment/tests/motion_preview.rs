@@ -233,8 +233,9 @@ fn the_soak_plans_whose_forearm_met_a_pillar_run_with_a_grasp_that_leans_the_wri
         let tool = tools[0].expect("a grasp pose");
         assert_eq!(tools, vec![Some(tool); 3]);
         println!("seed {seed} task {index}: {tool:?}, closest {closest:?}");
+        // Leaning (either way about the fingers' axis: the nearer of the two equal yaws).
         if index != 33 {
-            assert!(tool.tilt > 0.0, "seed {seed} task {index}: {tool:?}");
+            assert!(tool.tilt != 0.0, "seed {seed} task {index}: {tool:?}");
         }
     }
 }
