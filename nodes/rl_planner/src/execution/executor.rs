@@ -579,7 +579,9 @@ impl SubgoalExecutor {
                         // together): held back until the policy slowed, as it was, the tilt the
                         // policy's wrist builds up on a transit was undone only at its end —
                         // the TCP all but still for up to 0.5 s, every joint busy turning.
-                        let mut v = scale_to_limits(
+                        // (The sum again at full speed: a turn against the policy's fastest
+                        // joint would otherwise slow the whole move.)
+                        let mut v = at_full_speed(
                             &std::array::from_fn(|i| keep(i, policy[i] + down[i])),
                             &self.velocity_limits,
                             *speed_scale,

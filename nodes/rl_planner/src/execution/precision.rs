@@ -33,7 +33,10 @@ impl Default for PrecisionServo {
             gain: 20.0,
             max_speed: 0.8,
             deceleration: 2.0,
-            orientation_gain: 20.0,
+            // At 20 the wrist joint fell into a ±1 rad/s limit cycle about the target through
+            // the real-arm bridge and its controller's latency (tests/agilebot_bridge.rs, 2 of
+            // 3 runs once the transits came in at full speed); at 10, 8 of 8 settled.
+            orientation_gain: 10.0,
             angular_deceleration: 10.0,
             damping: 0.03,
         }
