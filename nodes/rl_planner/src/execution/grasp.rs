@@ -178,7 +178,7 @@ impl GraspPlanner {
                     // round is a fallback that changes what the policy does on the transit
                     // after the lift (the policy sees that joint; seed 31, scene 148 was
                     // refused without it).
-                    let tool = [
+                    let (tool, turn) = [
                         ToolOrientation { yaw, tilt },
                         ToolOrientation {
                             yaw: yaw_difference(yaw + std::f64::consts::PI, 0.0),
@@ -187,11 +187,8 @@ impl GraspPlanner {
                     ]
                     .into_iter()
                     .take(if tilt > 0.0 { 2 } else { 1 })
-                    .min_by(|a, b| {
-                        natural
-                            .angle_to(&a.rotation())
-                            .total_cmp(&natural.angle_to(&b.rotation()))
-                    })
+                    .map(|t| (t, natural.angle_to(&t.rotation())))
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
                     .expect("one orientation at least");
                     // Straight down at another yaw is the arrival turned by the last joint
                     // alone: the IK's seed.
@@ -206,7 +203,7 @@ impl GraspPlanner {
                     poses.push(GraspPose {
                         tool,
                         clearance,
-                        turn: natural.angle_to(&tool.rotation()),
+                        turn,
                     });
                 }
             }

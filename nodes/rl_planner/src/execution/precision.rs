@@ -35,7 +35,7 @@ impl Default for PrecisionServo {
             deceleration: 2.0,
             // At 20 the wrist joint fell into a ±1 rad/s limit cycle about the target through
             // the real-arm bridge and its controller's latency (tests/agilebot_bridge.rs, 2 of
-            // 3 runs once the transits came in at full speed); at 10, 8 of 8 settled.
+            // 3 runs once the transits came in at full speed); at 10, 11 of 11 settled.
             orientation_gain: 10.0,
             angular_deceleration: 10.0,
             damping: 0.03,
@@ -106,10 +106,11 @@ impl PrecisionServo {
                 let mut roll = [0.0; ARM_DOF];
                 // The part about the tool's axis goes to the roll joint when its axis is
                 // the tool's.
-                let w = match roll_joint.and_then(|r| Some((r, roll_axis_rate(kinematics, q, r)?)))
+                let axis = pose.rotation * Vector3::z();
+                let w = match roll_joint
+                    .and_then(|r| Some((r, roll_axis_rate(kinematics, q, r, &axis)?)))
                 {
                     Some((r, rate)) => {
-                        let axis = pose.rotation * Vector3::z();
                         let about = w.dot(&axis);
                         roll[r] = about / rate;
                         w - axis * about
@@ -205,14 +206,20 @@ impl PrecisionServo {
 }
 
 /// How fast the tool turns about its own axis per unit of the roll joint at `q` (±1), or
-/// None when the joint's axis is not the tool's.
-fn roll_axis_rate(kinematics: &ArmKinematics, q: &JointVector, roll_joint: usize) -> Option<f64> {
-    let pose = kinematics.tcp_pose(q);
-    let mut turned = *q;
-    turned[roll_joint] += 0.1;
-    let turn = (kinematics.tcp_pose(&turned).rotation * pose.rotation.inverse()).scaled_axis();
-    let rate = turn.dot(&(pose.rotation * Vector3::z())) / 0.1;
-    (rate.abs() > 0.99 && (turn.norm() / 0.1 - rate.abs()).abs() < 1e-6).then_some(rate)
+/// None when the joint's axis is not the tool's (`tool_axis`, in the base frame).
+fn roll_axis_rate(
+    kinematics: &ArmKinematics,
+    q: &JointVector,
+    roll_joint: usize,
+    tool_axis: &Vector3<f64>,
+) -> Option<f64> {
+    // The Jacobian's angular column is the joint's axis in the base frame.
+    let joint_axis: Vector3<f64> = kinematics
+        .tcp_jacobian(q)
+        .fixed_view::<3, 1>(3, roll_joint)
+        .into_owned();
+    let rate = joint_axis.dot(tool_axis);
+    (rate.abs() > 0.99 && (joint_axis.norm() - rate.abs()).abs() < 1e-6).then_some(rate)
 }
 
 /// How fast the tool's yaw turns per unit of the roll joint at `q` (±1 with the tool down:
