@@ -21,7 +21,8 @@ cargo test --workspace --locked "$@"
 if [ $# -eq 0 ]; then
   CARGO_TARGET_DIR="$repo/target/vendor" cargo test --manifest-path vendor/rustdds/Cargo.toml \
     --locked --lib -- rtps::reader::tests rtps::writer::tests structure::dds_cache::tests \
-    discovery::discovery_db::tests dds::with_key::datasample_cache::tests
+    discovery::discovery_db::tests dds::with_key::datasample_cache::tests \
+    messages::submessages::data_frag::tests
 fi
 # The fuzz targets, briefly (the long runs: scripts/fuzz.sh 600). Skipped when only some
 # tests were asked for.
