@@ -32,7 +32,7 @@ task_planner:
       json_mode: true
       prompt_dir: ""         # empty: the built-in prompt (assets/prompts)
     safety:
-      approach_height: 0.2
+      approach_depth: 0.03
       # The cell's workspace (the same box rl_planner checks); min z is the lowest tool z.
       workspace:
         min: [0.15, -0.5, 0.02]

@@ -99,7 +99,7 @@ fn a_misspelt_key_in_a_parameter_file_is_refused_naming_it() {
     std::fs::create_dir_all(&dir).unwrap();
     for (node, good, bad) in [
         ("rl_planner", "control_rate:", "control_rat:"),
-        ("task_planner", "approach_height:", "aproach_height:"),
+        ("task_planner", "approach_depth:", "aproach_depth:"),
         ("sim_node", "watchdog_timeout:", "watchdog_timout:"),
         ("agilebot_bridge", "ramp_time:", "ramptime:"),
         ("mcp_server", "read_only:", "readonly:"),

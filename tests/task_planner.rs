@@ -162,8 +162,10 @@ fn an_english_and_a_chinese_instruction_become_validated_subgoal_arrays() {
         assert_eq!(array["planner"], "offline");
         assert_eq!(array["frame_id"], "base_link");
         let steps = array["steps"].as_array().unwrap();
+        // The pick and place, without the waypoints a crossing passes over objects.
         let kinds: Vec<&str> = steps
             .iter()
+            .filter(|s| !s["target"].as_str().unwrap().starts_with("over "))
             .map(|s| s["action_type"].as_str().unwrap())
             .collect();
         assert_eq!(
@@ -191,7 +193,12 @@ fn an_english_and_a_chinese_instruction_become_validated_subgoal_arrays() {
         assert_eq!(s.last().unwrap()["total"], steps.len());
     }
     // The grasp is at the red block of the default scene (0.45, -0.15), the release over the blue bin.
-    let steps = arrays[0]["steps"].as_array().unwrap();
+    let steps: Vec<&Value> = arrays[0]["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| !s["target"].as_str().unwrap().starts_with("over "))
+        .collect();
     let grasp = &steps[1]["position"];
     assert!(
         (grasp[0].as_f64().unwrap() - 0.45).abs() < 0.01

@@ -93,6 +93,8 @@ pub struct TrialResult {
     pub guard_interventions: u64,
     /// Time spent in each plan step (s), in plan order.
     pub step_durations: Vec<f64>,
+    /// The tool's path in each plan step (m), in plan order.
+    pub step_paths: Vec<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -212,6 +214,16 @@ pub fn prepare(
     })
 }
 
+/// What each step added to a running total, from the totals at the steps' starts and at the
+/// end.
+fn differences(starts: &[f64], end: f64) -> Vec<f64> {
+    starts
+        .iter()
+        .enumerate()
+        .map(|(i, t)| starts.get(i + 1).copied().unwrap_or(end) - t)
+        .collect()
+}
+
 /// The verdict, the same for every method: the run finished, nothing was hit, and the
 /// block rests in the bin.
 fn judge(
@@ -258,19 +270,8 @@ fn judge(
         dropped,
         refused_commands: total.refused_commands,
         guard_interventions: total.guard_interventions,
-        step_durations: total
-            .step_starts
-            .iter()
-            .enumerate()
-            .map(|(i, t)| {
-                total
-                    .step_starts
-                    .get(i + 1)
-                    .copied()
-                    .unwrap_or(total.elapsed)
-                    - t
-            })
-            .collect(),
+        step_durations: differences(&total.step_starts, total.elapsed),
+        step_paths: differences(&total.step_path_starts, total.path_length),
     }
 }
 
@@ -336,6 +337,7 @@ fn run_pure_rl(
         refused_commands: 0,
         guard_interventions: 0,
         step_durations: Vec::new(),
+        step_paths: Vec::new(),
     }
 }
 

@@ -36,8 +36,10 @@ pub struct Measurements {
     pub collision: Option<String>,
     /// Commands the executor refused (a method must never send one).
     pub refused_commands: u64,
-    /// When each plan step began (s), for where the time goes.
+    /// When each plan step began (s), and the path so far then (m): where the time and the
+    /// path go.
     pub step_starts: Vec<f64>,
+    pub step_path_starts: Vec<f64>,
     /// Physics steps whose command the collision guard scaled down.
     pub guard_interventions: u64,
 }
@@ -117,9 +119,10 @@ impl Trial {
     /// Marks the start of plan step `index` (methods that follow a plan call this).
     pub fn begin_step(&mut self, index: usize) {
         let t = self.time();
-        let starts = &mut self.measurements.step_starts;
-        while starts.len() <= index {
-            starts.push(t);
+        let m = &mut self.measurements;
+        while m.step_starts.len() <= index {
+            m.step_starts.push(t);
+            m.step_path_starts.push(m.path_length);
         }
     }
 

@@ -208,8 +208,10 @@ fn the_soak_plans_whose_forearm_met_a_pillar_run_with_a_grasp_that_leans_the_wri
     ];
     for (seed, index) in tasks {
         let (scene, plan, _) = seeded_task_message(&model, index, seed);
-        assert!(
+        // Task 33's transit now goes over what its held block came near.
+        assert_eq!(
             preview.run(&plan, &scene, &at_home()).is_err(),
+            index != 33,
             "seed {seed} task {index} as planned comes within a margin"
         );
         let (prepared, seen) = preview
@@ -223,7 +225,12 @@ fn the_soak_plans_whose_forearm_met_a_pillar_run_with_a_grasp_that_leans_the_wri
         let closest = seen.closest.expect("the gripper works near the table");
         assert!(closest.distance >= closest.margin, "{closest:?}");
         // The approach, the descent and the lift carry the chosen pose.
-        let tools: Vec<_> = [0, 1, 3]
+        let close = prepared
+            .steps
+            .iter()
+            .position(|s| matches!(s, PlannedStep::Gripper { close: true }))
+            .expect("a grasp");
+        let tools: Vec<_> = [close - 2, close - 1, close + 1]
             .iter()
             .map(|&i| match &prepared.steps[i] {
                 PlannedStep::MoveCart { tool, .. } => *tool,
@@ -339,4 +346,54 @@ fn a_plan_previewed_from_a_gripper_closed_on_its_block_carries_the_block() {
         .run(&part(grasp + 1..plan.steps.len()), &scene, &holding)
         .unwrap_or_else(|c| panic!("refused from a closed gripper: {c}"));
     assert_eq!(carried.outcome, Some(TaskOutcome::Succeeded), "{carried:?}");
+}
+
+/// Regression: seed 59's scenes 15 and 50 (and 68, on the way home from a low retreat), once
+/// the offline planner's crossings
+/// went as low as the tool point's clearance allows: a link would come within its margin of
+/// what the crossing passes, in every grasp pose, and the plan was refused.
+#[test]
+fn a_crossing_that_would_bring_a_link_too_close_is_raised_before_the_arm_moves() {
+    let Setup { model, mut preview } = setup();
+    for (seed, index, ends) in [(59, 15, 2), (59, 50, 2), (59, 68, 1)] {
+        let (scene, plan, _) = seeded_task_message(&model, index, seed);
+        assert!(
+            preview.run(&plan, &scene, &at_home()).is_err(),
+            "seed {seed} scene {index}"
+        );
+        let (prepared, seen) = preview
+            .prepare(&plan, &scene, &at_home())
+            .unwrap_or_else(|c| panic!("seed {seed} scene {index}: {c}"));
+        assert_eq!(
+            seen.outcome,
+            Some(TaskOutcome::Succeeded),
+            "seed {seed} scene {index}"
+        );
+        let z = |p: &ExecutionPlan| -> Vec<Option<f64>> {
+            p.steps
+                .iter()
+                .map(|s| match s {
+                    PlannedStep::MoveCart { target, .. } => Some(target.z),
+                    _ => None,
+                })
+                .collect()
+        };
+        let (before, after) = (z(&plan), z(&prepared));
+        let raised: Vec<usize> = (0..before.len())
+            .filter(|&i| before[i] != after[i])
+            .collect();
+        // The two ends of one crossing, a move_cart and the one before it, higher; or the
+        // retreat the move home starts from.
+        let at = format!("seed {seed} scene {index}: {before:?} → {after:?}");
+        assert_eq!(raised.len(), ends, "{at}");
+        if ends == 2 {
+            assert_eq!(raised[1], raised[0] + 1, "{at}");
+        } else {
+            let home = matches!(prepared.steps[raised[0] + 1], PlannedStep::MoveHome { .. });
+            assert!(home, "{at}");
+        }
+        for i in raised {
+            assert!(after[i] > before[i], "{at}");
+        }
+    }
 }

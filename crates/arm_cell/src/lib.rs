@@ -32,7 +32,7 @@ pub use collision_scene::{
 };
 pub use command::{validate_command, CommandError, ErrorThrottle, JointVelocityCommand};
 pub use planning_scene::PlanningScene;
-pub use poses::HOME;
+pub use poses::{HOME, HOME_TCP};
 pub use scene::{
     canonical_color, cell_table, ObjectKind, Scene, SceneError, SceneObject, UnknownKind,
     DEFAULT_BLOCK_SIZE,

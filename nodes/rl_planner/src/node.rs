@@ -130,6 +130,7 @@ impl RlPlannerParams {
             1.0 / self.control_rate,
         );
         preview.grasps.max_tilt = self.max_grasp_tilt;
+        preview.ceiling = self.workspace.max[2];
         Ok(preview)
     }
 

@@ -3,6 +3,7 @@
 //!
 //! - [`plan`]: plans of sub-goals, and the paper's LLM JSON format (strict parsing);
 //! - [`safety`]: validation of any plan against the scene and the safety limits;
+//! - [`clearance`]: the cell's objects as keep-out boxes for the tool point;
 //! - [`offline`]: the deterministic English/Chinese planner used without an LLM;
 //! - [`prompt`]: the LLM prompt (system, scene, few-shot) rendered from `assets/prompts`;
 //! - [`llm_client`]: a blocking OpenAI-compatible chat-completions client (DeepSeek by default);
@@ -18,6 +19,7 @@
 //! `arm_planner_msgs::convert`.
 
 pub mod backend;
+pub mod clearance;
 pub mod goal_messages;
 pub mod goals;
 pub mod lifecycle;

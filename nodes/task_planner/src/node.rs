@@ -90,8 +90,8 @@ pub struct LlmParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SafetyParams {
-    /// Height of sideways moves and vertical approaches (m).
-    pub approach_height: f64,
+    /// How far above a grasp or release the tool moves vertically (m).
+    pub approach_depth: f64,
     /// The box every tool target must lie in; its lower z is the lowest tool height.
     pub workspace: Workspace,
     /// Farthest horizontal reach of the tool (m).
@@ -123,7 +123,7 @@ impl Default for TaskPlannerParams {
             require_approval: false,
             approval_timeout: 60.0,
             safety: SafetyParams {
-                approach_height: safety.approach_height,
+                approach_depth: safety.approach_depth,
                 workspace: safety.workspace,
                 max_reach: safety.max_reach,
             },
@@ -134,7 +134,7 @@ impl Default for TaskPlannerParams {
 impl TaskPlannerParams {
     pub fn safety_limits(&self) -> SafetyLimits {
         SafetyLimits {
-            approach_height: self.safety.approach_height,
+            approach_depth: self.safety.approach_depth,
             workspace: self.safety.workspace,
             max_reach: self.safety.max_reach,
             ..SafetyLimits::default()

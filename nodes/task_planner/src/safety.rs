@@ -8,6 +8,7 @@ use thiserror::Error;
 
 use arm_cell::{ActionType, Workspace};
 
+use crate::clearance::KeepOut;
 use crate::plan::Plan;
 use arm_cell::{ObjectKind, Scene, SceneObject};
 
@@ -28,9 +29,9 @@ pub struct SafetyLimits {
     pub max_reach: f64,
     /// Table surface z, used when the scene has no table object.
     pub table_z: f64,
-    /// Sideways motion happens only at or above this z, and every grasp and release is
-    /// approached vertically from it.
-    pub approach_height: f64,
+    /// Every grasp and release is approached vertically from at least this far above it, and
+    /// left vertically as far (m); sideways moves elsewhere go as low as clearance allows.
+    pub approach_depth: f64,
     /// Two points closer than this horizontally are "above each other" (m).
     pub xy_tolerance: f64,
     /// A grasp must be this close to a block's centre (m).
@@ -41,7 +42,8 @@ pub struct SafetyLimits {
     pub max_drop_height: f64,
     /// Free space kept around a block placed on the table (m).
     pub placement_clearance: f64,
-    /// Free space kept around obstacles along every motion (m).
+    /// Free space kept around every object (but a block being grasped or released, and the bin
+    /// it goes into) along every motion, more by the size of a held block (m).
     pub obstacle_clearance: f64,
     pub max_steps: usize,
 }
@@ -53,7 +55,7 @@ impl Default for SafetyLimits {
             min_radius: 0.15,
             max_reach: 0.80,
             table_z: 0.0,
-            approach_height: 0.20,
+            approach_depth: 0.03,
             xy_tolerance: 0.01,
             grasp_tolerance: 0.02,
             max_tolerance: 0.05,
@@ -122,27 +124,27 @@ pub enum PlanViolation {
         max: f64,
     },
     #[error(
-        "steps[{index}]: moves sideways from {} to {} below the approach height \
-         {approach_height:.3} m; rise vertically to z >= {approach_height:.3} first, move \
-         across, then descend vertically",
-        fmt_from(from),
-        fmt_from(to)
+        "steps[{index}]: moves sideways from {} to {} straight after the gripper acted at \
+         {}; rise vertically to z >= {min_z:.3} m first",
+        fmt_point(*from),
+        fmt_from(to),
+        fmt_point(*from)
     )]
-    LowTraverse {
+    NotLeftVertically {
         index: usize,
-        from: Option<[f64; 3]>,
+        from: [f64; 3],
         to: Option<[f64; 3]>,
-        approach_height: f64,
+        min_z: f64,
     },
     #[error(
-        "steps[{index}]: the path from {} to {} passes through obstacle {obstacle:?} \
-         (keep {clearance:.2} m away; go over it)", fmt_from(from), fmt_point(*to)
+        "steps[{index}]: the path from {} to {} passes through {object:?} (keep {clearance:.2} m \
+         away, more with a block in the gripper; go over it)", fmt_from(from), fmt_point(*to)
     )]
     Collision {
         index: usize,
         from: Option<[f64; 3]>,
         to: [f64; 3],
-        obstacle: String,
+        object: String,
         clearance: f64,
     },
     #[error("steps[{index}] ({action}): no move_cart before it, so the tool position is unknown")]
@@ -165,13 +167,13 @@ pub enum PlanViolation {
     OpenWithoutHolding { index: usize },
     #[error(
         "steps[{index}]: {action} at {object:?} is not approached from above; first \
-         move_cart to the same x, y at z >= {approach_height:.3} m, then descend vertically"
+         move_cart to the same x, y at z >= {from_z:.3} m, then descend vertically"
     )]
     NotApproachedFromAbove {
         index: usize,
         action: ActionType,
         object: String,
-        approach_height: f64,
+        from_z: f64,
     },
     #[error(
         "steps[{index}]: cannot release the block at {}: it would land on {blocker:?}; \
@@ -223,27 +225,6 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
 }
 
-/// Whether the segment a→b meets the box [lo, hi] (slab method).
-fn segment_hits_box(a: [f64; 3], b: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> bool {
-    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-    for i in 0..3 {
-        let d = b[i] - a[i];
-        if d.abs() < 1e-12 {
-            if a[i] < lo[i] || a[i] > hi[i] {
-                return false;
-            }
-        } else {
-            let (ta, tb) = ((lo[i] - a[i]) / d, (hi[i] - a[i]) / d);
-            t0 = t0.max(ta.min(tb));
-            t1 = t1.min(ta.max(tb));
-            if t0 > t1 {
-                return false;
-            }
-        }
-    }
-    true
-}
-
 /// Checks a plan against the scene and the limits; `Err` holds every violation found.
 pub fn validate(
     plan: &Plan,
@@ -260,7 +241,7 @@ pub fn validate(
             max: limits.max_steps,
         });
     }
-    let ah = limits.approach_height;
+    let depth = limits.approach_depth;
     let table_z = scene.table_top().unwrap_or(limits.table_z);
     let mut blocks: Vec<BlockState> = scene
         .blocks()
@@ -272,8 +253,10 @@ pub fn validate(
     // None: at home (or unknown after a bad step), which counts as high and far away.
     let mut tool: Option<[f64; 3]> = None;
     // Highest z of the vertical column the tool has been moving in since its last sideways
-    // move: "approached from above" means this reached the approach height.
+    // move: "approached from above" means this reached the approach depth above the target.
     let mut column_top = f64::NEG_INFINITY;
+    // Set where the gripper acted: the height the tool must rise to before it moves sideways.
+    let mut leave_above: Option<f64> = None;
     let mut closed = false;
     let mut holding: Option<usize> = None;
 
@@ -307,37 +290,63 @@ pub fn validate(
             ActionType::MoveCart => {
                 let p = s.position;
                 check_workspace(index, p, limits, &mut out);
-                match tool {
-                    Some(q) if dist_xy(q, p) <= limits.xy_tolerance => {
-                        column_top = column_top.max(p[2]);
-                    }
-                    _ => {
-                        let low_start = tool.is_some_and(|q| q[2] < ah - EPS);
-                        if low_start || p[2] < ah - EPS {
-                            out.push(PlanViolation::LowTraverse {
+                let from = tool.unwrap_or(p);
+                let vertical = dist_xy(from, p) <= limits.xy_tolerance;
+                if vertical && tool.is_some() {
+                    column_top = column_top.max(p[2]);
+                } else {
+                    if let (Some(q), Some(z)) = (tool, leave_above) {
+                        if q[2] < z - EPS {
+                            out.push(PlanViolation::NotLeftVertically {
                                 index,
-                                from: tool,
+                                from: q,
                                 to: Some(p),
-                                approach_height: ah,
+                                min_z: z,
                             });
                         }
-                        column_top = p[2];
                     }
+                    leave_above = None;
+                    column_top = p[2];
                 }
+                let held = holding.map(|b| blocks[b].object);
                 let margin = limits.obstacle_clearance + held_half;
-                for o in scene.obstacles() {
-                    let h = o.half_size();
-                    let lo: [f64; 3] = std::array::from_fn(|i| o.position[i] - h[i] - margin);
-                    let hi: [f64; 3] = std::array::from_fn(|i| o.position[i] + h[i] + margin);
-                    if segment_hits_box(tool.unwrap_or(p), p, lo, hi) {
-                        out.push(PlanViolation::Collision {
-                            index,
-                            from: tool,
-                            to: p,
-                            obstacle: o.id.clone(),
-                            clearance: limits.obstacle_clearance,
-                        });
-                    }
+                let hit = |o: &SceneObject, at: [f64; 3]| {
+                    KeepOut::around(o, at, margin, margin).hit_by(from, p)
+                };
+                // A vertical move may reach into what it grasps, releases or lowers into.
+                let mut near = scene
+                    .obstacles()
+                    .map(|o| (o, o.position))
+                    .chain(
+                        scene
+                            .bins()
+                            .filter(|o| !(vertical && o.footprint_contains(p, -held_half)))
+                            .map(|o| (o, o.position)),
+                    )
+                    .chain(
+                        blocks
+                            .iter()
+                            .filter(|b| held.is_none_or(|h| !std::ptr::eq(h, b.object)))
+                            .filter(|b| {
+                                !(vertical && dist_xy(b.position, p) <= limits.grasp_tolerance)
+                            })
+                            .map(|b| (b.object, b.position)),
+                    )
+                    .filter(|(o, at)| hit(o, *at))
+                    .map(|(o, _)| o.id.clone())
+                    .collect::<Vec<_>>();
+                let low = from[2].min(p[2]) - held_half;
+                if !vertical && low < table_z + limits.obstacle_clearance - EPS {
+                    near.push(table_name(scene));
+                }
+                for object in near {
+                    out.push(PlanViolation::Collision {
+                        index,
+                        from: tool,
+                        to: p,
+                        object,
+                        clearance: limits.obstacle_clearance,
+                    });
                 }
                 tool = Some(p);
             }
@@ -354,6 +363,7 @@ pub fn validate(
                     });
                     continue;
                 };
+                leave_above = Some(p[2] + depth);
                 // Blocks thinner than 2·min_z are grasped at min_z, not at their centre.
                 let nearest = blocks
                     .iter()
@@ -370,12 +380,12 @@ pub fn validate(
                 match nearest {
                     Some((b, d)) if d <= limits.grasp_tolerance + EPS => {
                         holding = Some(b);
-                        if column_top < ah - EPS {
+                        if column_top < p[2] + depth - EPS {
                             out.push(PlanViolation::NotApproachedFromAbove {
                                 index,
                                 action: s.action_type,
                                 object: blocks[b].object.id.clone(),
-                                approach_height: ah,
+                                from_z: p[2] + depth,
                             });
                         }
                     }
@@ -401,29 +411,33 @@ pub fn validate(
                     });
                     continue;
                 };
+                leave_above = Some(p[2] + depth);
                 // A closed gripper holding nothing is an already reported bad grasp.
                 let Some(b) = held else { continue };
                 let landing =
                     check_placement(index, p, b, &blocks, scene, table_z, limits, &mut out);
-                if column_top < ah - EPS {
+                if column_top < p[2] + depth - EPS {
                     out.push(PlanViolation::NotApproachedFromAbove {
                         index,
                         action: s.action_type,
                         object: landing.1,
-                        approach_height: ah,
+                        from_z: p[2] + depth,
                     });
                 }
                 blocks[b].position = landing.0;
             }
             ActionType::MoveHome => {
-                if let Some(q) = tool.filter(|q| q[2] < ah - EPS) {
-                    out.push(PlanViolation::LowTraverse {
-                        index,
-                        from: Some(q),
-                        to: None,
-                        approach_height: ah,
-                    });
+                if let (Some(q), Some(z)) = (tool, leave_above) {
+                    if q[2] < z - EPS {
+                        out.push(PlanViolation::NotLeftVertically {
+                            index,
+                            from: q,
+                            to: None,
+                            min_z: z,
+                        });
+                    }
                 }
+                leave_above = None;
                 tool = None;
                 column_top = f64::NEG_INFINITY;
             }
@@ -439,6 +453,14 @@ pub fn validate(
     } else {
         Err(out)
     }
+}
+
+/// How messages name the table: its id, or "table" when the scene has none.
+fn table_name(scene: &Scene) -> String {
+    scene
+        .objects_of_kind(ObjectKind::Table)
+        .next()
+        .map_or_else(|| "table".to_owned(), |t| t.id.clone())
 }
 
 fn check_workspace(index: usize, p: [f64; 3], limits: &SafetyLimits, out: &mut Vec<PlanViolation>) {
@@ -561,11 +583,7 @@ fn check_placement(
     } else {
         surface_check(table_z, "the table");
     }
-    let table_id = scene
-        .objects_of_kind(ObjectKind::Table)
-        .next()
-        .map_or_else(|| "table".to_owned(), |t| t.id.clone());
-    ([p[0], p[1], table_z + half[2]], table_id)
+    ([p[0], p[1], table_z + half[2]], table_name(scene))
 }
 
 #[cfg(test)]
@@ -622,35 +640,6 @@ mod tests {
     #[test]
     fn a_safe_plan_passes() {
         assert_eq!(check(good_plan()), vec![]);
-    }
-
-    #[test]
-    fn segment_box() {
-        let lo = [0.0; 3];
-        let hi = [1.0; 3];
-        assert!(segment_hits_box([-1.0, 0.5, 0.5], [2.0, 0.5, 0.5], lo, hi));
-        assert!(!segment_hits_box([-1.0, 1.5, 0.5], [2.0, 1.5, 0.5], lo, hi));
-        assert!(segment_hits_box([0.5, 0.5, 0.5], [0.5, 0.5, 0.5], lo, hi));
-        assert!(!segment_hits_box(
-            [-1.0, 0.5, 0.5],
-            [-0.5, 0.5, 0.5],
-            lo,
-            hi
-        ));
-    }
-
-    #[test]
-    fn low_path_through_the_post_collides() {
-        let mut p = good_plan();
-        // Carry the block across at 0.2 m: under the 0.3 m post.
-        p[3].position[2] = 0.2;
-        p[4].position[2] = 0.2;
-        p[7].position[2] = 0.2;
-        let v = check(p);
-        assert!(
-            v.iter().any(|x| matches!(x, PlanViolation::Collision { index: 4, obstacle, .. } if obstacle == "post")),
-            "{v:?}"
-        );
     }
 
     #[test]

@@ -2,9 +2,9 @@
 
 mod common;
 
-use arm_cell::{ActionType, ObjectKind, Scene, SceneObject};
+use arm_cell::{ActionType, ObjectKind, Scene, SceneObject, Subgoal};
 use task_planner::{
-    validate, Assignment, Destination, InstructionError, OfflinePlanner, SafetyLimits,
+    validate, Assignment, Destination, InstructionError, OfflinePlanner, Plan, SafetyLimits,
 };
 
 fn pairs(v: &[Assignment]) -> Vec<(String, String)> {
@@ -170,7 +170,8 @@ fn every_plan_of_the_table_validates_and_has_the_pick_place_shape() {
             .plan(instruction, &scene)
             .unwrap_or_else(|e| panic!("{instruction:?}: {e}"));
         assert_eq!(validate(&plan, &scene, &limits), Ok(()), "{instruction:?}");
-        assert_eq!(plan.len(), 8 * expected.len() + 1, "{instruction:?}");
+        let core = pick_place_steps(&plan);
+        assert_eq!(core.len(), 8 * expected.len() + 1, "{instruction:?}");
         use ActionType::*;
         let shape = [
             MoveCart,
@@ -182,18 +183,20 @@ fn every_plan_of_the_table_validates_and_has_the_pick_place_shape() {
             OpenGripper,
             MoveCart,
         ];
-        for (i, s) in plan.subgoals.iter().enumerate().take(8 * expected.len()) {
+        for (i, s) in core.iter().enumerate().take(8 * expected.len()) {
             assert_eq!(s.action_type, shape[i % 8], "{instruction:?} step {i}");
         }
-        assert_eq!(plan.subgoals.last().unwrap().action_type, MoveHome);
+        assert_eq!(core.last().unwrap().action_type, MoveHome);
         // The grasp is at the block, the approach above it.
         for (k, (block, _)) in expected.iter().enumerate() {
             let b = scene.object(block).unwrap();
-            let grasp = plan.subgoals[8 * k + 1].position;
+            let grasp = core[8 * k + 1].position;
             assert!(
                 (grasp[0] - b.position[0]).abs() < 1e-9 && (grasp[1] - b.position[1]).abs() < 1e-9
             );
-            assert!(plan.subgoals[8 * k].position[2] >= limits.approach_height);
+            let above = core[8 * k].position;
+            assert!(above[2] >= grasp[2] + limits.approach_depth - 1e-9);
+            assert!((above[0] - grasp[0]).abs() < 1e-9 && (above[1] - grasp[1]).abs() < 1e-9);
         }
     }
 }
@@ -206,8 +209,8 @@ fn placements_land_where_the_instruction_says() {
         .plan("把红色和绿色的方块都放进蓝色箱子", &scene)
         .unwrap();
     let bin = scene.object("bin_1").unwrap();
-    let r1 = plan.subgoals[5].position;
-    let r2 = plan.subgoals[13].position;
+    let r1 = pick_place_steps(&plan)[5].position;
+    let r2 = pick_place_steps(&plan)[13].position;
     assert!(bin.footprint_contains(r1, -0.02) && bin.footprint_contains(r2, -0.02));
     // The orange block sits in the middle of bin 1, so the two go to different free corners.
     let apart =
@@ -225,7 +228,7 @@ fn placements_land_where_the_instruction_says() {
             &scene,
         )
         .unwrap();
-    let spot = plan.subgoals[5].position;
+    let spot = pick_place_steps(&plan)[5].position;
     for o in &scene.objects {
         if o.kind != ObjectKind::Table && o.id != "block_orange" {
             assert!(!o.footprint_contains(spot, 0.02), "lands on {}", o.id);
@@ -417,7 +420,7 @@ fn plan_assignments_directly() {
             &scene,
         )
         .unwrap();
-    assert_eq!(plan.len(), 9);
+    assert_eq!(pick_place_steps(&plan).len(), 9);
     assert!(OfflinePlanner::default()
         .plan_assignments(
             &[Assignment {
@@ -484,26 +487,70 @@ fn the_sim_scenes_plan_and_validate() {
             "{instruction}"
         );
     }
-    // Over the 0.20 m pillar the travel height rises to 0.27 m.
+    // Over the 0.20 m pillar the LLM's travel height rises to 0.27 m.
     assert!((planner.travel_height(&obstacle) - 0.27).abs() < 1e-9);
-    // The waypoints at travel height are passed through within what it spares above the
-    // height that clears every object: 0.20 m over 4 cm blocks and 8 cm bins spares the
-    // most blending allows; 0.27 m over the pillar spares under a centimetre, so those
-    // waypoints are reached like any other.
-    let instruction = "put the red block in the blue bin";
-    for (scene, blend) in [(&default, 0.05), (&obstacle, 0.01)] {
+    // The offline plan's transit: red block to the red bin passes the pillar, so it climbs
+    // over it with the clearance and the hanging block, and comes down beyond it; to a bin
+    // with nothing in between it stays low. Every waypoint but the grasp and the release is
+    // passed through.
+    for (scene, instruction, over_pillar) in [
+        (&obstacle, "put the red block in the red bin", true),
+        (&default, "put the red block in the blue bin", false),
+    ] {
         let plan = planner.plan(instruction, scene).unwrap();
-        let at_travel: Vec<f64> = plan
+        let core = pick_place_steps(&plan);
+        let transit = [core[3].position[2], core[4].position[2]];
+        assert!(transit.iter().all(|&z| z < 0.2), "{transit:?}");
+        let over: Vec<f64> = plan
             .subgoals
             .iter()
-            .filter(|s| s.action_type == ActionType::MoveCart && s.position[2] > 0.19)
-            .map(|s| s.tolerance)
+            .filter(|s| s.target_description.starts_with("over pillar"))
+            .map(|s| s.position[2])
             .collect();
-        assert_eq!(at_travel, vec![blend; 4], "{instruction}");
-        let low = plan
-            .subgoals
-            .iter()
-            .filter(|s| s.action_type == ActionType::MoveCart && s.position[2] < 0.19);
-        assert!(low.clone().count() == 2 && low.clone().all(|s| s.tolerance == 0.01));
+        if over_pillar {
+            let top = scene.object("pillar").unwrap().top_z();
+            assert!(!over.is_empty(), "{plan:?}");
+            assert!(over.iter().all(|&z| z > top + 0.02 + 0.02), "{over:?}");
+        } else {
+            assert!(over.is_empty(), "{over:?}");
+        }
+        for s in &plan.subgoals {
+            let reached = s.target_description.starts_with("grasp")
+                || s.target_description.starts_with("lower");
+            let expected = if reached { 0.01 } else { 0.02 };
+            assert!(
+                s.action_type != ActionType::MoveCart || s.tolerance == expected,
+                "{instruction}: {s:?}"
+            );
+        }
+    }
+}
+
+/// The plan's pick-and-place steps, without the waypoints its crossings pass over objects.
+fn pick_place_steps(plan: &Plan) -> Vec<&Subgoal> {
+    plan.subgoals
+        .iter()
+        .filter(|s| !s.target_description.starts_with("over "))
+        .collect()
+}
+
+/// Regression: in the default scene the green bin's keep-out box just touches the red block's
+/// column, and a dry run and its execution, planned from `/scene` a moment apart (the
+/// simulator's settling moves objects by micrometres), differed by 6 cm in the approach.
+#[test]
+fn micrometres_of_settling_do_not_change_the_plan() {
+    let assets = arm_cell::AssetRoot::locate().unwrap();
+    let mut scene = Scene::from_yaml_file(assets.scene("default")).unwrap();
+    scene.canonicalize_colors();
+    let planner = OfflinePlanner::default();
+    let instruction = "put the red block in the blue bin";
+    let plan = planner.plan(instruction, &scene).unwrap();
+    for dx in [-2e-6, 2e-6] {
+        let mut settled = scene.clone();
+        for o in &mut settled.objects {
+            o.position[0] += dx;
+            o.position[2] -= dx.abs();
+        }
+        assert_eq!(planner.plan(instruction, &settled).unwrap(), plan, "{dx}");
     }
 }

@@ -167,7 +167,10 @@ fn rendered_prompt_carries_the_scene_and_the_limits() {
         system.contains("x 0.15..0.75 m, y -0.50..0.50 m"),
         "{system}"
     );
-    assert!(system.contains("0.200 m"), "approach height: {system}");
+    assert!(
+        system.contains("at least 0.030 m above"),
+        "approach depth: {system}"
+    );
     let user = &msgs.last().unwrap().content;
     for o in &scene.objects {
         if o.kind != ObjectKind::Table {
@@ -182,7 +185,8 @@ fn rendered_prompt_carries_the_scene_and_the_limits() {
     assert!(user.contains("(inside bin_1)"), "{user}");
     assert!(user.contains("obstacle_1: gray obstacle"), "{user}");
     assert!(
-        user.contains("Travel height for sideways moves in this scene: 0.200 m"),
+        // Over obstacle_1 (0.10 m) with the clearance, a hanging block and 1 cm to spare.
+        user.contains("Travel height for sideways moves in this scene: 0.170 m"),
         "{user}"
     );
     assert!(user.ends_with("put the red block in bin 2\n"), "{user:?}");

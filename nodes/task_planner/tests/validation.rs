@@ -5,11 +5,27 @@ mod common;
 use arm_cell::Subgoal;
 use task_planner::{parse_llm_plan, validate, OfflinePlanner, Plan, PlanViolation, SafetyLimits};
 
-/// steps: 0 above red, 1 grasp, 2 close, 3 lift, 4 above bin_1, 5 lower, 6 open, 7 retreat, 8 home.
-fn baseline() -> Plan {
+/// The offline plan for the red block into bin 1.
+fn offline() -> Plan {
     OfflinePlanner::default()
         .plan("put the red block in the blue bin", &common::scene())
         .unwrap()
+}
+
+/// The same pick and place in the LLM's simple shape, every sideways move at the scene's
+/// travel height: 0 above red, 1 grasp, 2 close, 3 lift, 4 above bin_1, 5 lower, 6 open,
+/// 7 retreat, 8 home.
+fn baseline() -> Plan {
+    let travel = OfflinePlanner::default().travel_height(&common::scene());
+    let mut steps: Vec<Subgoal> = offline()
+        .subgoals
+        .into_iter()
+        .filter(|s| !s.target_description.starts_with("over "))
+        .collect();
+    for i in [0, 3, 4, 7] {
+        steps[i].position[2] = travel;
+    }
+    Plan::new(steps)
 }
 
 fn violations(plan: &Plan) -> Vec<PlanViolation> {
@@ -91,17 +107,6 @@ fn close_before_approach() {
     assert!(
         has(&v, |x| matches!(
             x,
-            PlanViolation::LowTraverse {
-                index: 0,
-                from: None,
-                ..
-            }
-        )),
-        "{v:?}"
-    );
-    assert!(
-        has(&v, |x| matches!(
-            x,
             PlanViolation::NotApproachedFromAbove { index: 1, .. }
         )),
         "{v:?}"
@@ -113,11 +118,12 @@ fn placement_not_approached_from_above() {
     let mut p = baseline();
     p.subgoals.remove(4);
     let v = violations(&p);
+    // Straight from the lift into the bin: through its wall.
     assert!(
-        has(&v, |x| matches!(
-            x,
-            PlanViolation::LowTraverse { index: 4, .. }
-        )),
+        has(
+            &v,
+            |x| matches!(x, PlanViolation::Collision { index: 4, object, .. } if object == "bin_1")
+        ),
         "{v:?}"
     );
     assert!(
@@ -248,15 +254,76 @@ fn low_path_through_an_obstacle() {
     assert!(
         has(
             &v,
-            |x| matches!(x, PlanViolation::Collision { index: 4, obstacle, .. } if obstacle == "obstacle_1")
+            |x| matches!(x, PlanViolation::Collision { index: 4, object, .. } if object == "obstacle_1")
         ),
         "{v:?}"
     );
+    // It also arrives in the bin sideways, through its wall.
+    assert!(
+        has(
+            &v,
+            |x| matches!(x, PlanViolation::Collision { index: 4, object, .. } if object == "bin_1")
+        ),
+        "{v:?}"
+    );
+}
+
+#[test]
+fn the_offline_plan_crosses_below_the_old_fixed_travel_height_where_nothing_is_in_the_way() {
+    let p = offline();
+    assert_eq!(violations(&p), vec![]);
+    // Lift and arrival over the bin: lower than the 0.20 m every sideways move used to take.
+    assert!(p.subgoals[3].position[2] < 0.2, "{:?}", p.subgoals[3]);
+    assert!(p.subgoals[4].position[2] < 0.2, "{:?}", p.subgoals[4]);
+}
+
+#[test]
+fn a_block_dragged_sideways_straight_after_the_grasp_is_refused() {
+    let mut p = baseline();
+    let lift = p.subgoals[3].position;
+    p.subgoals[3].position[2] =
+        p.subgoals[1].position[2] + SafetyLimits::default().approach_depth / 2.0;
+    let v = violations(&p);
     assert!(
         has(&v, |x| matches!(
             x,
-            PlanViolation::LowTraverse { index: 4, .. }
+            PlanViolation::NotLeftVertically { index: 4, min_z, .. } if *min_z > p.subgoals[3].position[2]
         )),
+        "{v:?}"
+    );
+    assert!(lift[2] >= p.subgoals[1].position[2] + SafetyLimits::default().approach_depth);
+}
+
+#[test]
+fn a_low_crossing_over_another_block_or_the_table_is_refused() {
+    // Red block (0.40, -0.15) to bin 1 (0.60, 0.30): low enough to brush the green block on
+    // the way, then so low that the held block scrapes the table.
+    let scene = common::scene();
+    let green = scene
+        .object("block_green")
+        .expect("the common scene has a green block");
+    let mut p = baseline();
+    let [gx, gy, gz] = green.position;
+    p.subgoals
+        .insert(4, Subgoal::move_cart("over green", [gx, gy, gz + 0.05]));
+    let v = violations(&p);
+    assert!(
+        has(
+            &v,
+            |x| matches!(x, PlanViolation::Collision { index: 4, object, .. } if object == "block_green")
+        ),
+        "{v:?}"
+    );
+    let mut p = baseline();
+    let [x, y, _] = p.subgoals[3].position;
+    p.subgoals
+        .insert(4, Subgoal::move_cart("skim", [x + 0.05, y, 0.03]));
+    let v = violations(&p);
+    assert!(
+        has(
+            &v,
+            |x| matches!(x, PlanViolation::Collision { index: 4, object, .. } if object == "table")
+        ),
         "{v:?}"
     );
 }

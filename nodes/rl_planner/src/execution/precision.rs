@@ -23,6 +23,13 @@ pub struct PrecisionServo {
     /// The tool's turning rate never exceeds what stops it straight down at this angular
     /// deceleration (rad/s²).
     pub angular_deceleration: f64,
+    /// With an orientation to turn to, the TCP keeps this far (m) from its target per radian
+    /// the tool's axis still has to swing: a turn the descent left behind (its share of the
+    /// joints' speed is what the translation leaves free) finishes before the fingers reach
+    /// the table. Without it, a short descent arrived with the tool still tilted, and turning
+    /// it there swept a fingertip at the table: the collision guard held the arm (seed 77,
+    /// 3 of 200 grasps stalled for 10 s).
+    pub standoff_per_radian: f64,
     /// Damping λ of J·Jᵀ + λ²I near singularities.
     pub damping: f64,
 }
@@ -38,6 +45,7 @@ impl Default for PrecisionServo {
             // 3 runs once the transits came in at full speed); at 10, 11 of 11 settled.
             orientation_gain: 10.0,
             angular_deceleration: 10.0,
+            standoff_per_radian: 0.1,
             damping: 0.03,
         }
     }
@@ -87,9 +95,13 @@ impl PrecisionServo {
         let tcp = Point3::from(pose.translation.vector);
         let error = target - tcp;
         let distance = error.norm();
-        let speed = (self.gain * distance)
+        let swing = orientation.map_or(0.0, |want| {
+            (pose.rotation * Vector3::z()).angle(&(want * Vector3::z()))
+        });
+        let to_go = (distance - self.standoff_per_radian * swing).max(0.0);
+        let speed = (self.gain * to_go)
             .min(self.max_speed)
-            .min((2.0 * self.deceleration * distance).sqrt());
+            .min((2.0 * self.deceleration * to_go).sqrt());
         let v = if distance > 0.0 {
             error * (speed / distance)
         } else {
@@ -280,6 +292,33 @@ pub fn add_within_limits(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use arm_cell::{AssetRoot, HOME};
+    use arm_model::RobotModel;
+
+    /// Regression (seed 77, scenes 57, 99, 191 of the experiment once the descents became
+    /// 5 cm): the grasp's turn, lagging behind a short descent, was finished at the bottom,
+    /// where it swept a fingertip at the table and the collision guard held the arm.
+    #[test]
+    fn a_tool_still_to_swing_holds_the_tcp_short_of_its_target_until_it_has_turned() {
+        let model = RobotModel::from_urdf_file(AssetRoot::locate().unwrap().urdf()).unwrap();
+        let k = ArmKinematics::new(&model);
+        let servo = PrecisionServo::default();
+        let pose = k.tcp_pose(&HOME);
+        let target = Point3::from(pose.translation.vector) - Vector3::z() * 0.01;
+        let norm = |v: &JointVector| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        // 1 cm above the target with 0.3 rad still to lean (a 3 cm standoff): turn only.
+        let lean = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.3) * pose.rotation;
+        let c = servo.command(&k, &HOME, &target, Some(&lean), None);
+        assert!(norm(&c.translation) < 1e-12, "{c:?}");
+        assert!(norm(&c.rotation) > 0.1, "{c:?}");
+        // Turned: it goes down.
+        let c = servo.command(&k, &HOME, &target, Some(&pose.rotation), None);
+        assert!(norm(&c.translation) > 0.1, "{c:?}");
+        // A turn about the tool's own axis (the roll joint's) does not hold it back.
+        let yawed = pose.rotation * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5);
+        let c = servo.command(&k, &HOME, &target, Some(&yawed), None);
+        assert!(norm(&c.translation) > 0.1, "{c:?}");
+    }
 
     #[test]
     fn extra_motion_uses_only_the_speed_the_base_leaves_free() {

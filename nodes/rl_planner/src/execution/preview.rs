@@ -11,16 +11,19 @@
 //!
 //! [`MotionPreview::prepare`] is what a plan goes through on arrival: its grasps get their
 //! poses ([`super::grasp`]), best first, and the first whose motion keeps clear is the
-//! plan that runs — a repair before a refusal.
+//! plan that runs — a repair before a refusal. When none does and the contact is on a
+//! sideways move between two columns (a planner's low crossing the tool point clears but a
+//! link does not), both ends of that crossing are raised a few centimetres and the poses
+//! tried again, up to the workspace's top; on the move home, the retreat it starts from.
 
 use arm_cell::planning_scene::{PlanningScene, FINGER_OPEN, FINGER_SPEED};
-use arm_cell::Scene;
+use arm_cell::{Scene, Workspace};
 use arm_model::collision::{ArmBody, Clearance, ClearanceMargins};
 use arm_model::{JointVector, KinematicArm, ARM_DOF};
 
 use super::executor::{JointFeedback, StatusEvent, SubgoalExecutor, TaskOutcome};
 use super::grasp::GraspPlanner;
-use super::plan::ExecutionPlan;
+use super::plan::{ExecutionPlan, PlannedStep};
 
 /// A step of the previewed motion that comes within a margin.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,6 +83,13 @@ pub struct PreviewOutcome {
 /// Fingers opened less than this (m) are a closed gripper.
 const CLOSED_BELOW: f64 = FINGER_OPEN - 0.005;
 
+/// How far a crossing's ends rise per repair (m), and how many repairs a plan gets.
+const CROSSING_RAISE: f64 = 0.03;
+const MAX_RAISES: usize = 5;
+
+/// Two targets this close horizontally (m) are one vertical column.
+const COLUMN_XY: f64 = 0.01;
+
 pub struct MotionPreview {
     executor: SubgoalExecutor,
     cell: PlanningScene,
@@ -91,6 +101,8 @@ pub struct MotionPreview {
     pub period: f64,
     /// Longest motion previewed (s).
     pub max_duration: f64,
+    /// The highest a repair raises a crossing (m): the workspace's top.
+    pub ceiling: f64,
 
     /// The preview's own clock, always increasing (the executor's acceleration limit
     /// looks at the time of its last command).
@@ -113,15 +125,48 @@ impl MotionPreview {
             margins,
             period,
             max_duration: 120.0,
+            ceiling: Workspace::CELL.max[2],
 
             clock: 0.0,
         }
     }
 
     /// The plan as it will run from `start` in `scene`, and its previewed motion: each grasp
-    /// taken in the best-ranked of its poses whose motion keeps clear. When none does, the
-    /// contact of the best-ranked one.
+    /// taken in the best-ranked of its poses whose motion keeps clear, a crossing that comes
+    /// too close raised. When nothing does, the contact of the plan as it came (its
+    /// best-ranked poses).
     pub fn prepare(
+        &mut self,
+        plan: &ExecutionPlan,
+        scene: &Scene,
+        start: &JointFeedback,
+    ) -> Result<(ExecutionPlan, PreviewOutcome), Box<PredictedContact>> {
+        let mut refused: Option<Box<PredictedContact>> = None;
+        let mut candidate = plan.clone();
+        for raise in 0..=MAX_RAISES {
+            let contact = match self.prepare_grasps(&candidate, scene, start) {
+                // A raised plan runs only if its preview ends well: a raise may make a target
+                // one the executor cannot reach, which the preview does not refuse.
+                Ok((prepared, outcome))
+                    if raise == 0 || outcome.outcome == Some(TaskOutcome::Succeeded) =>
+                {
+                    return Ok((prepared, outcome))
+                }
+                Ok(_) => break,
+                Err(contact) => contact,
+            };
+            let raised = raise_crossing(&candidate, contact.index, CROSSING_RAISE, self.ceiling);
+            refused.get_or_insert(contact);
+            match raised {
+                Some(raised) => candidate = raised,
+                None => break,
+            }
+        }
+        Err(refused.expect("at least one preview ran"))
+    }
+
+    /// [`Self::prepare`] without raising crossings: each grasp's poses, best first.
+    fn prepare_grasps(
         &mut self,
         plan: &ExecutionPlan,
         scene: &Scene,
@@ -249,4 +294,47 @@ impl MotionPreview {
             self.clock += dt;
         }
     }
+}
+
+/// `plan` with the crossing of step `index` raised by `by`: when that step is a move_cart
+/// to another column than the move_cart before it, both targets rise (at most to
+/// `ceiling`), so the columns stay vertical and the line between them moves up; when it is
+/// the move home, the move_cart it starts from rises (a retreat, straight up). None when
+/// the step is neither or its ends are at the ceiling already.
+fn raise_crossing(
+    plan: &ExecutionPlan,
+    index: usize,
+    by: f64,
+    ceiling: f64,
+) -> Option<ExecutionPlan> {
+    let target = |i: usize| match plan.steps.get(i) {
+        Some(PlannedStep::MoveCart { target, .. }) => Some(*target),
+        _ => None,
+    };
+    let start_index = (0..index).rev().find(|&i| target(i).is_some())?;
+    let start = target(start_index)?;
+    let ends = match plan.steps.get(index)? {
+        PlannedStep::MoveHome { .. } => vec![start_index],
+        PlannedStep::MoveCart { target: end, .. } => {
+            let apart = (end.x - start.x).hypot(end.y - start.y) > COLUMN_XY;
+            if !apart {
+                return None;
+            }
+            vec![start_index, index]
+        }
+        PlannedStep::Gripper { .. } => return None,
+    };
+    if ends
+        .iter()
+        .all(|&i| target(i).is_some_and(|t| t.z >= ceiling))
+    {
+        return None;
+    }
+    let mut raised = plan.clone();
+    for i in ends {
+        if let Some(PlannedStep::MoveCart { target, .. }) = raised.steps.get_mut(i) {
+            target.z = (target.z + by).min(ceiling).max(target.z);
+        }
+    }
+    Some(raised)
 }

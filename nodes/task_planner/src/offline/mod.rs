@@ -15,10 +15,12 @@ use thiserror::Error;
 
 use arm_cell::Subgoal;
 
+use crate::clearance::KeepOut;
 use crate::plan::Plan;
 use crate::safety::{validate, PlanViolation, SafetyLimits};
-use arm_cell::{ObjectKind, Scene, SceneObject};
+use arm_cell::{ObjectKind, Scene, SceneObject, HOME_TCP};
 
+mod crossing;
 mod lexer;
 mod lexicon;
 mod mentions;
@@ -27,6 +29,7 @@ mod resolve;
 #[cfg(test)]
 mod tests;
 
+use crossing::*;
 use lexer::*;
 use lexicon::*;
 use mentions::*;
@@ -37,10 +40,6 @@ pub use planner::OfflinePlanner;
 /// Longer instructions are refused: nobody dictates a page to a pick-and-place cell, and the
 /// bound keeps the parser's work trivially small.
 pub const MAX_INSTRUCTION_CHARS: usize = 500;
-
-/// Largest success radius of the waypoints at travel height, which the arm passes through
-/// rather than stops at (m); see `OfflinePlanner::blend_tolerance`.
-const BLEND_TOLERANCE: f64 = 0.05;
 
 /// Where a block goes.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -116,6 +115,8 @@ pub enum InstructionError {
     BadDestination(String),
     #[error("no free spot on the table for {0}")]
     NoFreeSpot(String),
+    #[error("an object stands too close over the home pose for the arm to leave it for {0}")]
+    HomeBlocked(String),
     #[error("the plan for this instruction would be unsafe: {}", join_violations(.0))]
     Unsafe(Vec<PlanViolation>),
 }
