@@ -124,11 +124,10 @@ pub enum PlanViolation {
         max: f64,
     },
     #[error(
-        "steps[{index}]: moves sideways from {} to {} straight after the gripper acted at \
-         {}; rise vertically to z >= {min_z:.3} m first",
+        "steps[{index}]: moves sideways from {} to {} right after the gripper acted there; \
+         rise vertically to z >= {min_z:.3} m first",
         fmt_point(*from),
-        fmt_from(to),
-        fmt_point(*from)
+        fmt_from(to)
     )]
     NotLeftVertically {
         index: usize,
