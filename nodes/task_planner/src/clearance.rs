@@ -23,9 +23,7 @@ impl KeepOut {
     /// without end: objects stand on the table, and nothing passes under them.
     pub fn around(object: &SceneObject, position: [f64; 3], sideways: f64, above: f64) -> Self {
         let h = object.half_size();
-        let (s, c) = object.yaw.sin_cos();
-        let ex = c.abs() * h[0] + s.abs() * h[1] + sideways;
-        let ey = s.abs() * h[0] + c.abs() * h[1] + sideways;
+        let [ex, ey] = footprint_half_extents(object).map(|e| e + sideways);
         Self {
             id: object.id.clone(),
             lo: [position[0] - ex, position[1] - ey, f64::NEG_INFINITY],
@@ -48,8 +46,19 @@ impl KeepOut {
     }
 }
 
+/// The half extents in x and y of the object's footprint turned by its yaw: the axis-aligned
+/// box around it.
+pub fn footprint_half_extents(object: &SceneObject) -> [f64; 2] {
+    let h = object.half_size();
+    let (s, c) = object.yaw.sin_cos();
+    [
+        c.abs() * h[0] + s.abs() * h[1],
+        s.abs() * h[0] + c.abs() * h[1],
+    ]
+}
+
 /// Whether the segment a→b meets the box [lo, hi] (slab method).
-pub(crate) fn segment_hits_box(a: [f64; 3], b: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> bool {
+fn segment_hits_box(a: [f64; 3], b: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> bool {
     let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
     for i in 0..3 {
         let d = b[i] - a[i];

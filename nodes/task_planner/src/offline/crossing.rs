@@ -12,7 +12,7 @@
 use arm_cell::planning_scene::FINGER_OPEN;
 use arm_cell::SceneObject;
 
-use crate::clearance::KeepOut;
+use crate::clearance::{footprint_half_extents, KeepOut};
 
 /// Success radius of the column tops, which the arm passes through rather than stops at
 /// (m). The crossing keeps this much more clearance, as cutting the corner at a top may take
@@ -45,13 +45,10 @@ impl Carried {
 
     /// A block held at its centre, turned as it stands, the closed pads on its faces.
     pub(super) fn block(block: &SceneObject) -> Self {
-        let h = block.half_size();
-        let (s, c) = block.yaw.sin_cos();
-        let ex = c.abs() * h[0] + s.abs() * h[1];
-        let ey = s.abs() * h[0] + c.abs() * h[1];
+        let [ex, ey] = footprint_half_extents(block);
         Self {
             sideways: ex.max(ey) + 0.01,
-            below: h[2],
+            below: block.half_size()[2],
         }
     }
 
