@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use arm_cell::task::DEFAULT_TOLERANCE;
 use arm_cell::Workspace;
 use arm_cell::{ObjectKind, Scene};
+use arm_model::collision::ArmBody;
 use arm_model::{ArmKinematics, RobotModel};
 use arm_planner_msgs::convert::subgoal_array;
 use arm_planner_msgs::std_msgs;
@@ -281,6 +282,7 @@ fn judge(
 fn run_pure_rl(
     mut world: SimWorld,
     policy: &ActorCritic,
+    body: &ArmBody,
     scenario: &Scenario,
     time_limit: f64,
     settle: f64,
@@ -288,6 +290,7 @@ fn run_pure_rl(
     let run = run_pick_place(
         &mut world,
         policy,
+        body,
         &scenario.block,
         &scenario.bin,
         time_limit,
@@ -398,7 +401,11 @@ pub fn run(
     // sim_node's own guard settings, as the graph runs the methods that go through it.
     let sim_params = sim_node::SimNodeParams::defaults(&assets, &config.urdf, &model);
     let pure_rl = if config.methods.contains(&Method::PureRl) {
-        Some(load_policy(&config.pick_place_policy)?)
+        let body = ArmBody::new(&model).map_err(|e| ExperimentError::Load {
+            path: config.urdf.clone(),
+            message: e.to_string(),
+        })?;
+        Some((load_policy(&config.pick_place_policy)?, body))
     } else {
         None
     };
@@ -429,7 +436,7 @@ pub fn run(
                 message: e,
             };
             let result = if method == Method::PureRl {
-                let policy = pure_rl
+                let (policy, body) = pure_rl
                     .as_ref()
                     .expect("loaded when the method is asked for");
                 let world = SimWorld::new(
@@ -440,7 +447,14 @@ pub fn run(
                     PhysicsConfig::default(),
                 )
                 .map_err(|e| world_error(e.to_string()))?;
-                run_pure_rl(world, policy, &scenario, config.time_limit, config.settle)
+                run_pure_rl(
+                    world,
+                    policy,
+                    body,
+                    &scenario,
+                    config.time_limit,
+                    config.settle,
+                )
             } else {
                 let mut trial = Trial::new(&urdf_xml, &model, &scenario)
                     .map_err(|e| world_error(e.to_string()))?;

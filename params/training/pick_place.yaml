@@ -1,7 +1,9 @@
 # The paper's pure-RL baseline: one PPO policy for the whole pick-and-place, trained end
 # to end on the kinematic GBT-C5A with the emulated grasp (rl_planner::pick_place).
-# Observation (32): q, q̇, TCP, block, bin, gripper closed, holding, goal − controlled
-# point, tool axis, block in the TCP frame; the network also sees Jᵀ·(goal error).
+# Observation (44): q, q̇, TCP, block, bin, gripper closed, holding, goal − controlled
+# point, tool axis, block in the TCP frame, and the obstacle nearest the upper arm, the
+# wrist and the tool (direction and proximity, from the collision model); the network
+# also sees Jᵀ·(goal error).
 # Actions (7): six normalised joint velocities (Gaussian) and the gripper, a choice of open,
 # keep or close (its most likely option acts when deployed).
 # Reward: the paper's 10·r_target (+100 on the grasp) + 1·r_dist (−distance to the grasp
@@ -20,8 +22,13 @@ evaluation:
   seed: 1000
 task:
   max_steps: 450
+  # Blocks, bins and pillars drawn as the experiment draws its scenes (on other seeds):
+  # the other blocks and bins and the pillars are obstacles, and touching one ends the
+  # episode as a failure.
+  clutter: {}
   # Training starts only (evaluation starts near HOME or over the workspace, gripper
-  # open): a share of episodes begins over the block or with the block in the gripper.
+  # open): a share of episodes begins over the block (a third of them with the gripper
+  # closed on nothing, as a close too early leaves it) or with the block in the gripper.
   pregrasp_start_probability: 0.3
   holding_start_probability: 0.2
 ppo:

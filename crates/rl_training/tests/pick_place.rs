@@ -5,15 +5,18 @@
 
 use std::sync::Arc;
 
-use arm_cell::{Scene, HOME};
+use arm_cell::{ObjectKind, Scene, SceneObject, HOME};
+use arm_model::collision::ArmBody;
 use arm_model::{ArmKinematics, IkOptions, RobotModel};
 use nalgebra::Point3;
 use rl_planner::ActorCritic;
+use rl_training::pick_place::observation::observation;
+use rl_training::pick_place::scenes::ClutteredScenes;
 use rl_training::pick_place::{
-    layout_scene, EpisodeOutcome, LayoutPool, PickPlaceEnv, PickPlaceLayout, PickPlaceTaskConfig,
-    PickPlaceTrainingConfig, BIN_ID, BLOCK_ID,
+    evaluation_layouts, layout_scene, EpisodeOutcome, LayoutPool, PickPlaceEnv, PickPlaceLayout,
+    PickPlaceTaskConfig, PickPlaceTrainingConfig, BIN_ID, BLOCK_ID,
 };
-use rl_training::pick_place::{run_pick_place, PickPlaceError};
+use rl_training::pick_place::{run_pick_place, PhysicsObserver, PickPlaceError};
 use rl_training::{Environment, Rng};
 use sim_node::{PhysicsConfig, SimWorld};
 
@@ -26,8 +29,10 @@ fn layout() -> PickPlaceLayout {
         block: Point3::new(0.45, -0.15, 0.02),
         block_yaw: 0.2,
         bin: Point3::new(0.30, 0.30, 0.04),
+        others: Arc::from([]),
         start: HOME,
         holding: false,
+        closed: false,
     }
 }
 
@@ -282,6 +287,192 @@ fn ppo_learns_a_shortened_pick_and_place_and_an_untrained_policy_does_not() {
     );
 }
 
+/// A pillar `side` square and `height` tall at (x, y).
+fn pillar(x: f64, y: f64, side: f64, height: f64) -> SceneObject {
+    SceneObject {
+        id: "pillar_1".into(),
+        kind: ObjectKind::Obstacle,
+        color: "grey".into(),
+        position: [x, y, 0.5 * height],
+        size: [side, side, height],
+        yaw: 0.0,
+    }
+}
+
+#[test]
+fn a_pillar_under_the_tool_is_seen_coming_and_touching_it_ends_the_episode() {
+    use rl_planner::policy::observation::pick_place_layout::OBSTACLES;
+    let model = model();
+    let kin = ArmKinematics::new(&model);
+    let mut env = env(&model, PickPlaceTaskConfig::default());
+    let home_tcp = kin.tcp_position(&HOME);
+    let below = Point3::new(home_tcp.x, home_tcp.y, 0.12);
+    // The tool's proximity and the vertical part of its direction, per step.
+    let tool = |env: &PickPlaceEnv| {
+        let o = env.observation();
+        (o[OBSTACLES + 8 + 3], o[OBSTACLES + 8 + 2])
+    };
+    // Wider than the open fingers, so that they come down on it.
+    let with_pillar = PickPlaceLayout {
+        others: Arc::from([pillar(home_tcp.x, home_tcp.y, 0.12, 0.20)]),
+        ..layout()
+    };
+    env.reset_to(&with_pillar);
+    let mut seen = vec![tool(&env)];
+    let mut ended = None;
+    for _ in 0..300 {
+        let r = env.step(&toward(&kin, &env, below, -1.0));
+        seen.push(tool(&env));
+        if r.terminated || r.truncated {
+            ended = Some(env.outcome());
+            break;
+        }
+    }
+    assert_eq!(ended, Some(EpisodeOutcome::HitObstacle), "{seen:?}");
+    // Faint at first (the fingertips 14 cm over its top of the 20 cm range: 0.3), then
+    // nearer with every step down, straight down at the end.
+    let last = seen[seen.len() - 2];
+    assert!(last.0 > 0.95 && last.1 < -0.9, "{seen:?}");
+    assert!(seen[0].0 < 0.5, "{seen:?}");
+    assert!(
+        seen.windows(2).filter(|w| w[1].0 < w[0].0 - 1e-4).count() <= 2,
+        "the proximity fell on the way down: {seen:?}"
+    );
+    // The same descent without the pillar: nothing there, nothing seen, nothing hit.
+    env.reset_to(&layout());
+    for _ in 0..300 {
+        let r = env.step(&toward(&kin, &env, below, -1.0));
+        assert!(!r.terminated, "{:?}", env.outcome());
+        assert_eq!(tool(&env).0, 0.0);
+    }
+}
+
+#[test]
+fn physics_shows_the_policy_what_training_showed_it() {
+    let model = model();
+    let kin = ArmKinematics::new(&model);
+    let body = ArmBody::new(&model).unwrap();
+    let config = PickPlaceTaskConfig::default();
+    let mut env = env(&model, config.clone());
+    let urdf = arm_cell::AssetRoot::locate().unwrap().urdf();
+    let xml = std::fs::read_to_string(&urdf).unwrap();
+    let l = PickPlaceLayout {
+        others: Arc::from([pillar(0.40, 0.12, 0.05, 0.20)]),
+        ..layout()
+    };
+    let scene = layout_scene(&config, &l);
+    let mut world = SimWorld::new(&xml, "urdf", &model, &scene, PhysicsConfig::default()).unwrap();
+    let block = scene.object(BLOCK_ID).unwrap().clone();
+    // Beside the pillar, and over the block.
+    for (k, target) in [
+        Point3::new(0.40, 0.05, 0.18),
+        Point3::new(0.45, -0.15, 0.08),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let q = kin
+            .inverse_tcp_position(&target, &HOME, &IkOptions::pointing_down())
+            .unwrap()
+            .q;
+        env.reset_to(&PickPlaceLayout {
+            start: q,
+            ..l.clone()
+        });
+        world.reset(&q).unwrap();
+        let mut observer = PhysicsObserver::new(&world, &body, &block, BIN_ID);
+        let physics = observation(&config, &observer.state(&world));
+        let kinematic = env.observation();
+        for (i, (a, b)) in kinematic.iter().zip(&physics).enumerate() {
+            assert!(
+                (a - b).abs() < 2e-3,
+                "value {i}: {a} in training, {b} in physics"
+            );
+        }
+        let seen = rl_planner::policy::observation::pick_place_layout::OBSTACLES;
+        assert_eq!(
+            kinematic[seen + 11] > 0.5,
+            k == 0,
+            "the tool's proximity: {kinematic:?}"
+        );
+    }
+}
+
+#[test]
+fn a_cluttered_task_draws_the_experiments_cells_and_evaluates_on_them() {
+    let model = model();
+    let mut run = short_task(1024);
+    run.task.clutter = Some(ClutteredScenes::default());
+    let pool = LayoutPool::sample(&ArmKinematics::new(&model), &run.task, 100, 5);
+    assert!(pool.placements.len() >= 80, "{}", pool.placements.len());
+    // Every cell has a pillar at least, and the block stands where the experiment puts
+    // blocks (0.30–0.60 m from the base axis, within 65° of +x), turned up to 0.5 rad.
+    for p in &pool.placements {
+        assert!(p.others.iter().any(|o| o.kind == ObjectKind::Obstacle));
+        let r = p.block.x.hypot(p.block.y);
+        assert!((0.30..=0.60).contains(&r), "{r}");
+        assert!(p.block.y.atan2(p.block.x).abs() <= 65f64.to_radians() + 1e-9);
+        assert!(p.block_yaw.abs() <= 0.5);
+    }
+    let layouts = evaluation_layouts(&run, &model);
+    assert_eq!(layouts.len(), run.evaluation.episodes);
+    assert!(layouts.iter().all(|l| !l.others.is_empty()));
+}
+
+#[test]
+fn a_start_closed_on_nothing_is_a_third_of_the_pregrasp_starts_and_the_policy_can_open_and_grasp_from_it(
+) {
+    let model = model();
+    let kin = ArmKinematics::new(&model);
+    let config = PickPlaceTaskConfig {
+        pregrasp_start_probability: 0.3,
+        holding_start_probability: 0.2,
+        ..Default::default()
+    };
+    let pool = LayoutPool::sample(&kin, &config, 64, 3);
+    let mut rng = Rng::new(4);
+    let n = 3000;
+    let closed = (0..n)
+        .filter(|_| {
+            let l = pool.draw_training(&config, &model.arm_limits(), &mut rng);
+            l.closed && !l.holding
+        })
+        .count();
+    assert!(
+        (0.07..0.13).contains(&(closed as f64 / n as f64)),
+        "{closed} of {n}"
+    );
+    // Closed, empty, 5 cm over the block: open, come down, close.
+    let mut env = env(&model, config);
+    let l = layout();
+    let above = |h: f64| l.block + nalgebra::Vector3::z() * h;
+    let start = kin
+        .inverse_tcp_position(&above(0.05), &HOME, &IkOptions::pointing_down())
+        .unwrap()
+        .q;
+    env.reset_to(&PickPlaceLayout {
+        start,
+        closed: true,
+        ..l.clone()
+    });
+    assert!(env.gripper().is_closed() && !env.gripper().is_holding());
+    assert_eq!(
+        env.observation()[rl_planner::policy::observation::pick_place_layout::CLOSED],
+        1.0
+    );
+    let ended = follow(
+        &kin,
+        &mut env,
+        &[above(0.05), above(0.0)],
+        -1.0,
+        &mut Vec::new(),
+    );
+    assert_eq!(ended, None, "{:?}", env.outcome());
+    assert!(!env.gripper().is_closed());
+    env.step(&toward(&kin, &env, l.block, 1.0));
+    assert!(env.gripper().is_holding());
+}
+
 fn shipped_policy(model: &RobotModel) -> ActorCritic {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../assets/policies/pick_place.safetensors");
@@ -292,6 +483,7 @@ fn shipped_policy(model: &RobotModel) -> ActorCritic {
 fn the_shipped_policy_runs_a_pick_and_place_in_rapier() {
     let model = model();
     let policy = shipped_policy(&model);
+    let body = ArmBody::new(&model).unwrap();
     let urdf = arm_cell::AssetRoot::locate().unwrap().urdf();
     let xml = std::fs::read_to_string(&urdf).unwrap();
     let scene = layout_scene(&PickPlaceTaskConfig::default(), &layout());
@@ -304,7 +496,7 @@ fn the_shipped_policy_runs_a_pick_and_place_in_rapier() {
     )
     .unwrap();
     world.reset(&HOME).unwrap();
-    let e = run_pick_place(&mut world, &policy, BLOCK_ID, BIN_ID, 12.0).unwrap();
+    let e = run_pick_place(&mut world, &policy, &body, BLOCK_ID, BIN_ID, 12.0).unwrap();
     println!("{e:?}");
     assert!(e.elapsed > 0.0 && e.elapsed <= 12.0 + 2.1, "{e:?}");
     assert!(e.path_length > 0.05, "the arm did not move: {e:?}");
@@ -322,16 +514,16 @@ fn the_shipped_policy_runs_a_pick_and_place_in_rapier() {
     let mut world =
         SimWorld::new(&xml, "urdf", &model, &default, PhysicsConfig::default()).unwrap();
     world.reset(&HOME).unwrap();
-    let e = run_pick_place(&mut world, &policy, "red_block", "red_bin", 12.0).unwrap();
+    let e = run_pick_place(&mut world, &policy, &body, "red_block", "red_bin", 12.0).unwrap();
     println!("default scene, red block to red bin: {e:?}");
     assert!(e.success, "{e:?}");
     // The scene's ids are checked.
     assert!(matches!(
-        run_pick_place(&mut world, &policy, "purple_block", "red_bin", 5.0),
+        run_pick_place(&mut world, &policy, &body, "purple_block", "red_bin", 5.0),
         Err(PickPlaceError::MissingObject(id)) if id == "purple_block"
     ));
     assert!(matches!(
-        run_pick_place(&mut world, &policy, "red_bin", "red_bin", 5.0),
+        run_pick_place(&mut world, &policy, &body, "red_bin", "red_bin", 5.0),
         Err(PickPlaceError::WrongKind { .. })
     ));
 }
@@ -392,6 +584,7 @@ fn the_shipped_config_differs_from_the_defaults_in_training_starts_only() {
         pregrasp_start_probability: defaults.pregrasp_start_probability,
         holding_start_probability: defaults.holding_start_probability,
         max_steps: defaults.max_steps,
+        clutter: defaults.clutter.clone(),
         ..shipped
     };
     assert_eq!(normalised, defaults);
@@ -411,7 +604,7 @@ fn a_block_let_go_on_the_move_flies_past_the_bin() {
     let holding = PickPlaceLayout {
         start: over_bin,
         holding: true,
-        ..l
+        ..l.clone()
     };
     let swing = |a: f32| vec![a, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     let let_go = vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0];

@@ -8,10 +8,12 @@
 //! the best distance found so far, nearest first; in the cell most pairs never reach parry.
 
 use std::cell::RefCell;
+use std::ops::RangeInclusive;
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use parry3d::bounding_volume::Aabb;
 use parry3d::math::Pose;
+use parry3d::query::ClosestPoints;
 use parry3d::shape::SharedShape;
 use thiserror::Error;
 
@@ -48,6 +50,17 @@ pub struct MotionContact {
     pub at: f64,
     pub q: JointVector,
     pub clearance: Clearance,
+}
+
+/// The closest points between a group of the arm's parts and the nearest object.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NearestPoints {
+    /// Distance between the two (m); 0 when they touch or overlap.
+    pub distance: f64,
+    /// The closest point on the group's parts and on the object (base frame); both the
+    /// part's origin when they touch, where no direction is defined.
+    pub on_body: Point3<f64>,
+    pub on_object: Point3<f64>,
 }
 
 #[derive(Debug, Error, PartialEq)]
@@ -387,6 +400,38 @@ impl CollisionChecker {
         }
     }
 
+    /// Part `k`'s shape, the held object's after the parts.
+    fn shape_of(&self, k: usize) -> &SharedShape {
+        self.body
+            .parts()
+            .get(k)
+            .map(|p| &p.shape)
+            .or(self.held.as_ref().map(|h| &h.shape))
+            .expect("a part or the held object")
+    }
+
+    /// Poses every part and the held object at `q` into `poses` and their bounding boxes
+    /// into `aabbs`, in the order of the skip matrix.
+    fn pose_with_bounds(
+        &self,
+        q: &JointVector,
+        finger: f64,
+        poses: &mut Vec<Pose>,
+        aabbs: &mut Vec<Aabb>,
+    ) {
+        let tcp = self.body.pose_parts(q, finger, poses);
+        if let Some(held) = &self.held {
+            poses.push(to_pose(&(tcp * held.tcp_to_object)));
+        }
+        aabbs.clear();
+        aabbs.extend(
+            poses
+                .iter()
+                .enumerate()
+                .map(|(k, pose)| self.shape_of(k).compute_aabb(pose)),
+        );
+    }
+
     /// The checked pair with the least excess clearance (distance minus the pair's
     /// margin), looking no further than `horizon` (m of excess): a pair whose bounding
     /// boxes say it cannot be nearer is not measured, and if none can, None.
@@ -403,19 +448,9 @@ impl CollisionChecker {
             aabbs,
             pairs,
         } = &mut *scratch;
-        let tcp = self.body.pose_parts(q, finger, poses);
+        self.pose_with_bounds(q, finger, poses, aabbs);
         let parts = self.body.parts();
-        if let Some(held) = &self.held {
-            poses.push(to_pose(&(tcp * held.tcp_to_object)));
-        }
-        let held_shape = self.held.as_ref().map(|h| &h.shape);
-        let shape_of = |k: usize| -> &SharedShape {
-            parts
-                .get(k)
-                .map(|p| &p.shape)
-                .or(held_shape)
-                .expect("a part or the held object")
-        };
+        let shape_of = |k: usize| self.shape_of(k);
         // The tool is what rides on the flange: the flange itself, the gripper, the fingers
         // and what they hold.
         let margin_of = |k: usize| -> f64 {
@@ -428,13 +463,6 @@ impl CollisionChecker {
                 }
             })
         };
-        aabbs.clear();
-        aabbs.extend(
-            poses
-                .iter()
-                .enumerate()
-                .map(|(k, pose)| shape_of(k).compute_aabb(pose)),
-        );
         pairs.clear();
         for (k, aabb) in aabbs.iter().enumerate() {
             let margin = margin_of(k) as f32;
@@ -474,6 +502,88 @@ impl CollisionChecker {
             }
         }
         best
+    }
+
+    /// For each group of anchors, the nearest checked object to the parts riding on them
+    /// and the closest points, looking no further than `horizon` (m): None where nothing
+    /// is that near. A part rides on anchor `i` (0 the base, `i` the child frame of arm
+    /// joint `i − 1`); the held object rides on [`ARM_DOF`], with the tool. What a policy
+    /// sees of the obstacles around each stretch of the arm.
+    pub fn nearest_points_by_anchor<const N: usize>(
+        &self,
+        q: &JointVector,
+        finger: f64,
+        groups: &[RangeInclusive<usize>; N],
+        horizon: f64,
+    ) -> [Option<NearestPoints>; N] {
+        let mut scratch = self.scratch.borrow_mut();
+        let Scratch {
+            poses,
+            aabbs,
+            pairs,
+        } = &mut *scratch;
+        self.pose_with_bounds(q, finger, poses, aabbs);
+        let parts = self.body.parts();
+        let shape_of = |k: usize| self.shape_of(k);
+        let anchor_of = |k: usize| parts.get(k).map_or(ARM_DOF, |p| p.anchor);
+        let horizon = horizon as f32;
+        std::array::from_fn(|g| {
+            pairs.clear();
+            for (k, aabb) in aabbs.iter().enumerate() {
+                if !groups[g].contains(&anchor_of(k)) {
+                    continue;
+                }
+                for (o, object) in self.objects.iter().enumerate() {
+                    let bound = aabb_gap(aabb, &object.aabb);
+                    if !self.skip[k][o] && bound < horizon {
+                        pairs.push((bound, k as u16, o as u16));
+                    }
+                }
+            }
+            pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+            let mut best: Option<NearestPoints> = None;
+            for &(bound, k, o) in pairs.iter() {
+                let limit = best.map_or(horizon, |b| b.distance as f32);
+                if bound >= limit {
+                    break;
+                }
+                let (k, o) = (usize::from(k), usize::from(o));
+                let object = &self.objects[o];
+                let point = |v: parry3d::math::Vec3| {
+                    Point3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+                };
+                // Every shape here is convex and primitive: parry supports each pair.
+                match parry3d::query::closest_points(
+                    &poses[k],
+                    &**shape_of(k),
+                    &object.pose,
+                    &*object.shape,
+                    limit,
+                ) {
+                    Ok(ClosestPoints::WithinMargin(a, b)) => {
+                        let (on_body, on_object) = (point(a), point(b));
+                        let distance = (on_object - on_body).norm();
+                        if distance < f64::from(limit) {
+                            best = Some(NearestPoints {
+                                distance,
+                                on_body,
+                                on_object,
+                            });
+                        }
+                    }
+                    Ok(ClosestPoints::Intersecting) | Err(_) => {
+                        let origin = point(poses[k].translation);
+                        return Some(NearestPoints {
+                            distance: 0.0,
+                            on_body: origin,
+                            on_object: origin,
+                        });
+                    }
+                    Ok(ClosestPoints::Disjoint) => {}
+                }
+            }
+            best
+        })
     }
 
     /// Checks the straight joint-space segment `from` → `to` (the finger held at
@@ -603,6 +713,42 @@ mod tests {
         assert_eq!(near.object, "plate");
         assert!(near.link.starts_with("gripper_finger"), "{near:?}");
         assert!((near.distance - 0.04).abs() < 1e-3, "{near:?}");
+    }
+
+    #[test]
+    fn the_nearest_points_of_each_stretch_of_the_arm_lie_on_the_shapes_and_agree_with_the_clearance(
+    ) {
+        let mut c = checker();
+        let tcp = c.body().kinematics().tcp_position(&HOME);
+        let top = tcp.z - 0.05;
+        c.set_objects(&[
+            slab("plate", [tcp.x, tcp.y, top - 0.005], [0.1, 0.1, 0.005]),
+            slab("pillar", [tcp.x, tcp.y - 0.3, 0.2], [0.02, 0.02, 0.2]),
+        ]);
+        let groups = [1..=3, 4..=5, ARM_DOF..=ARM_DOF, 0..=ARM_DOF];
+        let [arm, wrist, tool, all] = c.nearest_points_by_anchor(&HOME, 0.04, &groups, 1.0);
+        let clearance = c.clearance(&HOME, 0.04).unwrap();
+        let all = all.unwrap();
+        assert!(
+            (all.distance - clearance.distance).abs() < 1e-4,
+            "{all:?} {clearance:?}"
+        );
+        // The tool's nearest object is the plate under it, 4 cm below the fingertips.
+        let tool = tool.unwrap();
+        assert!((tool.distance - 0.04).abs() < 1e-3, "{tool:?}");
+        assert!((tool.on_object.z - top).abs() < 1e-4, "{tool:?}");
+        assert!((tool.on_body.z - (top + 0.04)).abs() < 1e-3, "{tool:?}");
+        for p in [arm, wrist].into_iter().flatten() {
+            assert!(((p.on_object - p.on_body).norm() - p.distance).abs() < 1e-9);
+            assert!(p.distance >= tool.distance - 1e-4, "{p:?}");
+        }
+        // Nothing within the horizon: None.
+        let far = c.nearest_points_by_anchor(&HOME, 0.04, &groups, 0.01);
+        assert_eq!(far, [None; 4]);
+        // Touching: distance 0.
+        c.set_objects(&[slab("plate", [tcp.x, tcp.y, tcp.z], [0.1, 0.1, 0.005])]);
+        let [.., touching] = c.nearest_points_by_anchor(&HOME, 0.04, &groups, 1.0);
+        assert_eq!(touching.unwrap().distance, 0.0);
     }
 
     #[test]

@@ -19,6 +19,7 @@ pub mod objects;
 
 pub use body::{ArmBody, BodyError};
 pub use checker::{
-    Clearance, ClearanceMargins, CollisionChecker, MotionClearance, MotionContact, UnknownName,
+    Clearance, ClearanceMargins, CollisionChecker, MotionClearance, MotionContact, NearestPoints,
+    UnknownName,
 };
 pub use objects::{AttachedObject, CollisionObject};

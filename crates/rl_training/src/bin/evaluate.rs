@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use arm_cell::{AssetRoot, Scene};
+use arm_model::collision::ArmBody;
 use arm_model::RobotModel;
 use clap::Parser;
 use rl_planner::ActorCritic;
@@ -115,6 +116,7 @@ fn evaluate_whole_task(args: &Args, text: &str) -> Result<()> {
     let urdf_xml = std::fs::read_to_string(&urdf)?;
     let model = RobotModel::from_urdf_file(&urdf)?;
     let policy = ActorCritic::load_with_card(&model, &args.policy)?;
+    let body = ArmBody::new(&model)?;
     let layouts = evaluation_layouts(&config, &model);
     let task = Arc::new(config.task.clone());
     let mut envs = evaluation_envs(&model, &task, &layouts, 32);
@@ -144,6 +146,7 @@ fn evaluate_whole_task(args: &Args, text: &str) -> Result<()> {
             let e = run_pick_place_with(
                 &mut world,
                 &policy,
+                &body,
                 BLOCK_ID,
                 BIN_ID,
                 args.timeout,

@@ -5,15 +5,17 @@
 
 use std::sync::Arc;
 
+use arm_cell::collision_objects;
+use arm_model::collision::{ArmBody, AttachedObject, CollisionChecker};
 use arm_model::{JointVector, RobotModel, ARM_DOF};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use sim_node::{ArmBackend, KinematicArmBackend};
 
 use super::gripper::{Aabb, BlockGeometry, CloseOutcome, EmulatedGripper};
-use super::layout::{LayoutPool, PickPlaceLayout};
+use super::layout::{obstacle_scene, LayoutPool, PickPlaceLayout};
 use rl_planner::policy::{joint_velocities, PICK_PLACE_ACTION_SIZE, PICK_PLACE_OBSERVATION_SIZE};
 
-use super::observation::{goal_distance, observation, TaskState};
+use super::observation::{goal_distance, nearest_obstacles, observation, Nearest, TaskState};
 use super::task::{Phase, PickPlaceTaskConfig, StepEvents};
 use crate::environment::{Environment, StepResult};
 use crate::rng::Rng;
@@ -32,6 +34,9 @@ pub enum EpisodeOutcome {
     HitBin,
     /// Pads or gripper body overlapped the free block (physics would shove it).
     KnockedBlock,
+    /// A link, the gripper or the held block met a pillar, another block or bin, or the
+    /// bin's wall (the collision model's contact).
+    HitObstacle,
     /// The step limit.
     TimeLimit,
 }
@@ -45,6 +50,7 @@ impl EpisodeOutcome {
             EpisodeOutcome::HitTable => "hit_table",
             EpisodeOutcome::HitBin => "hit_bin",
             EpisodeOutcome::KnockedBlock => "knocked_block",
+            EpisodeOutcome::HitObstacle => "hit_obstacle",
             EpisodeOutcome::TimeLimit => "time_limit",
         }
     }
@@ -77,6 +83,18 @@ const GRAVITY: f64 = 9.81;
 /// Wrist links kept this far above the table (m): the largest link radius (URDF).
 const LINK_CLEARANCE: f64 = 0.06;
 
+/// The body this near an obstacle counts as touching it (m): physics' contacts start a
+/// little before the shapes meet.
+const OBSTACLE_CONTACT: f64 = 0.002;
+
+/// Starts must keep this far from every obstacle (m) ...
+const START_CLEARANCE: f64 = 0.01;
+/// ... or training draws another, this many times at most.
+const START_DRAWS: usize = 10;
+
+/// Name of the held block in the collision model.
+const HELD_BLOCK: &str = "held_block";
+
 pub struct PickPlaceEnv {
     pub backend: KinematicArmBackend,
     config: Arc<PickPlaceTaskConfig>,
@@ -86,6 +104,9 @@ pub struct PickPlaceEnv {
     block: BlockGeometry,
     bin: Point3<f64>,
     walls: [Aabb; 5],
+    /// The arm's body against the layout's obstacles, and its nearest ones now.
+    checker: CollisionChecker,
+    nearest: Nearest,
     /// Velocity of the block over the last step (m/s): a released block flies on with it.
     block_velocity: Vector3<f64>,
     steps: usize,
@@ -95,7 +116,8 @@ pub struct PickPlaceEnv {
 }
 
 impl PickPlaceEnv {
-    /// The kinematic arm of `model` with the task's acceleration limit.
+    /// The kinematic arm of `model` with the task's acceleration limit and its collision
+    /// model.
     pub fn new(
         model: &RobotModel,
         config: Arc<PickPlaceTaskConfig>,
@@ -120,6 +142,10 @@ impl PickPlaceEnv {
             },
             bin: Point3::origin(),
             walls: bin_walls(&config, &Point3::origin()),
+            checker: CollisionChecker::new(
+                ArmBody::new(model).expect("the robot model has its collision shapes"),
+            ),
+            nearest: [None; 3],
             block_velocity: Vector3::zeros(),
             config,
             pool,
@@ -162,7 +188,34 @@ impl PickPlaceEnv {
             bin: self.bin,
             closed: self.gripper.is_closed(),
             holding: self.gripper.is_holding(),
+            nearest: self.nearest,
         }
+    }
+
+    /// Whether the episode starts clear of every obstacle.
+    pub fn starts_clear(&self) -> bool {
+        self.nearest
+            .iter()
+            .flatten()
+            .all(|n| n.distance >= START_CLEARANCE)
+    }
+
+    fn update_nearest(&mut self) {
+        self.nearest = nearest_obstacles(
+            &self.checker,
+            &self.backend.joint_positions(),
+            self.gripper.finger(),
+        );
+    }
+
+    /// The block in the fingers joins the arm's body.
+    fn attach_block(&mut self, tcp: &Isometry3<f64>) {
+        let held = self.gripper.held_pose(tcp).unwrap_or(self.block.pose);
+        self.checker.set_held(Some(&AttachedObject {
+            name: HELD_BLOCK.into(),
+            tcp_to_object: tcp.inverse() * held,
+            half_extents: self.block.half,
+        }));
     }
 
     pub fn observation(&self) -> [f32; PICK_PLACE_OBSERVATION_SIZE] {
@@ -236,6 +289,14 @@ impl PickPlaceEnv {
         if !self.gripper.is_holding() && self.gripper.knocks(tcp, &self.block) {
             return Some(EpisodeOutcome::KnockedBlock);
         }
+        if self
+            .nearest
+            .iter()
+            .flatten()
+            .any(|n| n.distance < OBSTACLE_CONTACT)
+        {
+            return Some(EpisodeOutcome::HitObstacle);
+        }
         None
     }
 }
@@ -250,10 +311,16 @@ impl Environment for PickPlaceEnv {
     const ACTION_SIZE: usize = PICK_PLACE_ACTION_SIZE;
 
     fn reset(&mut self) {
-        let layout =
-            self.pool
-                .draw_training(&self.config, self.backend.joint_limits(), &mut self.rng);
-        self.reset_to(&layout);
+        // A start inside a pillar teaches nothing: draw again (a few times at most).
+        for _ in 0..START_DRAWS {
+            let layout =
+                self.pool
+                    .draw_training(&self.config, self.backend.joint_limits(), &mut self.rng);
+            self.reset_to(&layout);
+            if self.starts_clear() {
+                break;
+            }
+        }
     }
 
     fn reset_to(&mut self, layout: &PickPlaceLayout) {
@@ -267,12 +334,22 @@ impl Environment for PickPlaceEnv {
         );
         self.bin = layout.bin;
         self.walls = bin_walls(&self.config, &self.bin);
+        self.checker.set_held(None);
+        self.checker
+            .set_objects(&collision_objects(&obstacle_scene(&self.config, layout)));
         if layout.holding {
             // In the closed fingers, centred on the TCP.
             let tcp = self.backend.tcp_pose();
             self.block.pose = tcp;
             self.gripper.close(&tcp, &self.block);
+            self.attach_block(&tcp);
+        } else if layout.closed {
+            let tcp = self.backend.tcp_pose();
+            if self.gripper.close(&tcp, &self.block) == CloseOutcome::Grasped {
+                self.attach_block(&tcp);
+            }
         }
+        self.update_nearest();
         self.steps = 0;
         self.outcome = EpisodeOutcome::Running;
         self.grasped = false;
@@ -298,6 +375,7 @@ impl Environment for PickPlaceEnv {
                 CloseOutcome::Grasped => {
                     events.grasped = true;
                     self.grasped = true;
+                    self.attach_block(&before.tcp);
                 }
                 CloseOutcome::Empty => events.empty_close = true,
                 CloseOutcome::AlreadyHolding => {}
@@ -335,6 +413,7 @@ impl Environment for PickPlaceEnv {
                 (pose.translation.vector - self.block.pose.translation.vector) / c.dt();
             self.block.pose = pose;
         }
+        self.update_nearest();
         let contact = self.contact(&tcp);
         events.failed = contact.is_some();
         events.phase_changed = events.grasped;

@@ -1,7 +1,8 @@
 //! Where an episode's block, bin and start pose come from: block and bin centres drawn
-//! over the task's table regions, kept when the arm reaches them with the tool pointing
-//! down (the grasp, the approach above it and the release point over the bin) and when
-//! they stand apart; start poses near HOME or over the workspace.
+//! over the task's table regions (or a cluttered cell's block and bin, with what else
+//! stands on its table), kept when the arm reaches them with the tool pointing down (the
+//! grasp, the approach above it and the release point over the bin) and when they stand
+//! apart; start poses near HOME or over the workspace.
 
 use std::sync::Arc;
 
@@ -9,28 +10,35 @@ use arm_cell::{cell_table, ObjectKind, Scene, SceneObject, HOME};
 use arm_model::{ArmKinematics, JointLimits, JointVector, ARM_DOF};
 use nalgebra::Point3;
 
+use super::scenes::draw_scene;
 use super::task::PickPlaceTaskConfig;
 use crate::reach::targets::reach_down;
 use crate::reach::ReachablePool;
 use crate::rng::Rng;
 
 /// One episode's set-up.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PickPlaceLayout {
     pub block: Point3<f64>,
     pub block_yaw: f64,
     pub bin: Point3<f64>,
+    /// What else stands on the table (other blocks and bins, pillars): obstacles.
+    pub others: Arc<[SceneObject]>,
     pub start: JointVector,
     /// The episode starts with the block in the closed gripper (a training start).
     pub holding: bool,
+    /// The episode starts with the gripper closed on nothing over the block (a training
+    /// start: where a close too early leaves the policy, which has to open again).
+    pub closed: bool,
 }
 
 /// A block and a bin that the arm can work with.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Placement {
     pub block: Point3<f64>,
     pub block_yaw: f64,
     pub bin: Point3<f64>,
+    pub others: Arc<[SceneObject]>,
     /// Tool down with the TCP at each of [`PREGRASP_HEIGHTS`] over the block centre
     /// (training starts).
     pub pregrasp: [JointVector; 2],
@@ -62,27 +70,19 @@ impl LayoutPool {
     ) -> Self {
         let mut rng = Rng::new(seed);
         let reaches = |p: Point3<f64>| reach_down(kinematics, &p).is_some();
-        let (b, c) = (&config.block_region, &config.bin_region);
         let mut placements = Vec::with_capacity(n);
         let mut tries = 0;
         while placements.len() < n && tries < 20 * n {
             tries += 1;
-            let block = Point3::new(
-                rng.range(b.min[0], b.max[0]),
-                rng.range(b.min[1], b.max[1]),
-                0.5 * config.block_size,
-            );
-            let block_yaw = rng.range(-config.block_yaw_range, config.block_yaw_range);
-            let bin = Point3::new(
-                rng.range(c.min[0], c.max[0]),
-                rng.range(c.min[1], c.max[1]),
-                0.5 * config.bin_size[2],
-            );
-            let apart =
-                (block.x - bin.x).abs().max((block.y - bin.y).abs()) >= config.min_separation;
-            if !apart {
+            let Some(BlockAndBin {
+                block,
+                block_yaw,
+                bin,
+                others,
+            }) = draw_block_and_bin(config, &mut rng)
+            else {
                 continue;
-            }
+            };
             let release = Point3::new(
                 bin.x,
                 bin.y,
@@ -99,6 +99,7 @@ impl LayoutPool {
                     block,
                     block_yaw,
                     bin,
+                    others,
                     pregrasp: [low, high],
                     release,
                 });
@@ -130,16 +131,21 @@ impl LayoutPool {
                 limits[i].clamp_position(q[i] + rng.range(-START_NOISE, START_NOISE))
             })
         };
-        let p = self.placements[rng.index(self.placements.len())];
-        let (block, block_yaw, bin) = (p.block, p.block_yaw, p.bin);
+        let p = &self.placements[rng.index(self.placements.len())];
+        let (block, block_yaw, bin, others) = (p.block, p.block_yaw, p.bin, p.others.clone());
         if u < config.pregrasp_start_probability {
-            let q = p.pregrasp[rng.index(2)];
+            // Inside the grasp box or just above the block, fingers open; or just above
+            // with the fingers closed on nothing.
+            let k = rng.index(3);
+            let q = p.pregrasp[k.min(1)];
             l = PickPlaceLayout {
                 block,
                 block_yaw,
                 bin,
+                others,
                 start: near(&q, rng),
                 holding: false,
+                closed: k == 2,
             };
         } else if u < config.pregrasp_start_probability + config.holding_start_probability {
             // Half over the bin, ready to let go; half anywhere, to carry.
@@ -152,8 +158,10 @@ impl LayoutPool {
                 block,
                 block_yaw,
                 bin,
+                others,
                 start,
                 holding: true,
+                closed: true,
             };
         }
         l
@@ -167,7 +175,7 @@ impl LayoutPool {
         limits: &[JointLimits; ARM_DOF],
         rng: &mut Rng,
     ) -> PickPlaceLayout {
-        let p = self.placements[rng.index(self.placements.len())];
+        let p = &self.placements[rng.index(self.placements.len())];
         let start = if rng.uniform() < config.random_start_probability {
             self.starts.configurations[rng.index(self.starts.len())]
         } else {
@@ -178,8 +186,10 @@ impl LayoutPool {
             block: p.block,
             block_yaw: p.block_yaw,
             bin: p.bin,
+            others: p.others.clone(),
             start,
             holding: false,
+            closed: false,
         }
     }
 
@@ -198,32 +208,98 @@ impl LayoutPool {
     }
 }
 
+/// A drawn block (centre, yaw), bin centre and what else stands on the table.
+struct BlockAndBin {
+    block: Point3<f64>,
+    block_yaw: f64,
+    bin: Point3<f64>,
+    others: Arc<[SceneObject]>,
+}
+
+/// A block (centre, yaw), a bin centre and what else stands on the table: from a cluttered
+/// cell when the task has one, else from the task's regions (None: a draw to discard).
+fn draw_block_and_bin(config: &PickPlaceTaskConfig, rng: &mut Rng) -> Option<BlockAndBin> {
+    if let Some(clutter) = &config.clutter {
+        let cell = draw_scene(rng, clutter)?;
+        let centre = |id: &str| {
+            cell.scene
+                .object(id)
+                .map(|o| (Point3::from(o.position), o.yaw))
+                .expect("a drawn cell has its block and bin")
+        };
+        let ((block, block_yaw), (bin, _)) = (centre(&cell.block), centre(&cell.bin));
+        let others: Vec<SceneObject> = cell
+            .scene
+            .objects
+            .into_iter()
+            .filter(|o| o.kind != ObjectKind::Table && o.id != cell.block && o.id != cell.bin)
+            .collect();
+        return Some(BlockAndBin {
+            block,
+            block_yaw,
+            bin,
+            others: others.into(),
+        });
+    }
+    let (b, c) = (&config.block_region, &config.bin_region);
+    let block = Point3::new(
+        rng.range(b.min[0], b.max[0]),
+        rng.range(b.min[1], b.max[1]),
+        0.5 * config.block_size,
+    );
+    let block_yaw = rng.range(-config.block_yaw_range, config.block_yaw_range);
+    let bin = Point3::new(
+        rng.range(c.min[0], c.max[0]),
+        rng.range(c.min[1], c.max[1]),
+        0.5 * config.bin_size[2],
+    );
+    let apart = (block.x - bin.x).abs().max((block.y - bin.y).abs()) >= config.min_separation;
+    apart.then(|| BlockAndBin {
+        block,
+        block_yaw,
+        bin,
+        others: Arc::from([]),
+    })
+}
+
 /// Scene object ids of [`layout_scene`].
 pub const BLOCK_ID: &str = "block";
 pub const BIN_ID: &str = "bin";
 
-/// The rapier scene of a layout: the default scenes' table, the block and the bin.
-pub fn layout_scene(config: &PickPlaceTaskConfig, layout: &PickPlaceLayout) -> Scene {
-    let p = |v: &Point3<f64>| [v.x, v.y, v.z];
-    Scene {
-        objects: vec![
-            cell_table(),
-            SceneObject {
-                id: BLOCK_ID.into(),
-                kind: ObjectKind::Block,
-                color: "red".into(),
-                position: p(&layout.block),
-                size: [config.block_size; 3],
-                yaw: layout.block_yaw,
-            },
-            SceneObject {
-                id: BIN_ID.into(),
-                kind: ObjectKind::Bin,
-                color: "red".into(),
-                position: p(&layout.bin),
-                size: config.bin_size,
-                yaw: 0.0,
-            },
-        ],
+/// The layout's bin as a scene object.
+fn bin_object(config: &PickPlaceTaskConfig, layout: &PickPlaceLayout) -> SceneObject {
+    SceneObject {
+        id: BIN_ID.into(),
+        kind: ObjectKind::Bin,
+        color: "red".into(),
+        position: layout.bin.coords.into(),
+        size: config.bin_size,
+        yaw: 0.0,
     }
+}
+
+/// The rapier scene of a layout: the default scenes' table, the block, the bin and the
+/// others.
+pub fn layout_scene(config: &PickPlaceTaskConfig, layout: &PickPlaceLayout) -> Scene {
+    let mut objects = vec![
+        cell_table(),
+        SceneObject {
+            id: BLOCK_ID.into(),
+            kind: ObjectKind::Block,
+            color: "red".into(),
+            position: layout.block.coords.into(),
+            size: [config.block_size; 3],
+            yaw: layout.block_yaw,
+        },
+    ];
+    objects.extend(obstacle_scene(config, layout).objects);
+    Scene { objects }
+}
+
+/// What the arm's body must keep clear of in a layout, as the policy sees it: the bin and
+/// the others (the table and the block to grasp are the task's own business).
+pub fn obstacle_scene(config: &PickPlaceTaskConfig, layout: &PickPlaceLayout) -> Scene {
+    let mut objects = vec![bin_object(config, layout)];
+    objects.extend(layout.others.iter().cloned());
+    Scene { objects }
 }

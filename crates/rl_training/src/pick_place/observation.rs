@@ -2,13 +2,17 @@
 //! rapier: the paper's state (q, q̇, end effector) with the block, the bin and the gripper
 //! in place of the one target, and the phase's goal (the phase switched by the gripper
 //! state, the goal by proximity: a funnel that brings the fingers down over the block, and
-//! lifts the block over the bin's rim before it comes down to the release point).
+//! lifts the block over the bin's rim before it comes down to the release point), and the
+//! obstacle nearest each stretch of the arm, from the collision model.
 
+use arm_model::collision::{CollisionChecker, NearestPoints};
 use arm_model::{JointVector, ARM_DOF};
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use rl_planner::policy::observation::pick_place_layout as layout;
-use rl_planner::policy::PICK_PLACE_OBSERVATION_SIZE;
+use rl_planner::policy::{
+    obstacle_proximity, OBSTACLE_GROUPS, OBSTACLE_RANGE, PICK_PLACE_OBSERVATION_SIZE,
+};
 
 use super::task::{Phase, PickPlaceTaskConfig};
 
@@ -24,6 +28,17 @@ pub struct TaskState {
     pub bin: Point3<f64>,
     pub closed: bool,
     pub holding: bool,
+    /// The obstacle nearest each of [`OBSTACLE_GROUPS`].
+    pub nearest: Nearest,
+}
+
+/// The nearest obstacle to each stretch of the arm.
+pub type Nearest = [Option<NearestPoints>; OBSTACLE_GROUPS.len()];
+
+/// The nearest obstacles of `checker` (which holds the obstacles and the held block) at
+/// `q` with the leading finger at `finger`, as far as the policy sees.
+pub fn nearest_obstacles(checker: &CollisionChecker, q: &JointVector, finger: f64) -> Nearest {
+    checker.nearest_points_by_anchor(q, finger, &OBSTACLE_GROUPS, OBSTACLE_RANGE)
 }
 
 impl TaskState {
@@ -93,6 +108,8 @@ pub fn observation(
     }
     o[CLOSED] = s.closed as u8 as f32;
     o[HOLDING] = s.holding as u8 as f32;
+    let near = obstacle_proximity(&s.nearest);
+    o[OBSTACLES..OBSTACLES + near.len()].copy_from_slice(&near);
     o
 }
 
@@ -117,6 +134,7 @@ mod tests {
             bin: Point3::new(0.3, 0.35, 0.04),
             closed: holding,
             holding,
+            nearest: [None; 3],
         }
     }
 

@@ -1,9 +1,10 @@
 //! The whole-task policy closed loop in rapier physics: the entry point the experiment
 //! harness calls, and what `evaluate` measures the shipped policy with.
 
-use arm_cell::ObjectKind;
+use arm_cell::{collision_objects, ObjectKind, Scene, SceneObject};
+use arm_model::collision::{ArmBody, AttachedObject, CollisionChecker};
 use arm_model::JointVector;
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 use sim_node::{ArmBackend, SimWorld};
 
@@ -11,7 +12,7 @@ use rl_planner::policy::{
     joint_velocities, ActorCritic, PolicyError, PICK_PLACE_ACTION_SIZE, PICK_PLACE_OBSERVATION_SIZE,
 };
 
-use super::observation::{observation, TaskState};
+use super::observation::{nearest_obstacles, observation, TaskState};
 use super::task::PickPlaceTaskConfig;
 
 #[derive(Debug, thiserror::Error)]
@@ -59,12 +60,14 @@ const REST_MOTION: f64 = 2e-4;
 const REST_STEPS: usize = 6;
 
 /// Runs the whole-task policy closed loop at the control rate on a SimWorld that already
-/// holds the scene; `block` and `bin` are scene object ids; stops at success, failure or
-/// `timeout` seconds of simulated time. The task config is the shipped policy's (the
-/// defaults of [`PickPlaceTaskConfig`]).
+/// holds the scene; `block` and `bin` are scene object ids; `body` is the arm's collision
+/// model, which tells the policy where the obstacles are (everything on the table but the
+/// block); stops at success, failure or `timeout` seconds of simulated time. The task
+/// config is the shipped policy's (the defaults of [`PickPlaceTaskConfig`]).
 pub fn run_pick_place(
     world: &mut SimWorld,
     policy: &ActorCritic,
+    body: &ArmBody,
     block: &str,
     bin: &str,
     timeout: f64,
@@ -72,6 +75,7 @@ pub fn run_pick_place(
     run_pick_place_with(
         world,
         policy,
+        body,
         block,
         bin,
         timeout,
@@ -83,7 +87,7 @@ fn object_of_kind(
     world: &SimWorld,
     id: &str,
     want: ObjectKind,
-) -> Result<arm_cell::SceneObject, PickPlaceError> {
+) -> Result<SceneObject, PickPlaceError> {
     let spec = world
         .object_specs()
         .find(|o| o.id == id)
@@ -98,10 +102,78 @@ fn object_of_kind(
     Ok(spec.clone())
 }
 
+/// The task's state read from physics, as the policy sees it: the block and the bin, and
+/// the arm's body against everything else on the table (the table itself aside), the
+/// block attached while the fingers hold it.
+pub struct PhysicsObserver {
+    checker: CollisionChecker,
+    block: SceneObject,
+    bin_centre: Point3<f64>,
+}
+
+impl PhysicsObserver {
+    /// The obstacles are taken where they stand now (a nudged block stays where it was
+    /// seen); `block` is the block to move and `bin` the id of the bin it goes to (both
+    /// in the world: [`run_pick_place_with`] checks them; panics on a missing bin).
+    pub fn new(world: &SimWorld, body: &ArmBody, block: &SceneObject, bin: &str) -> Self {
+        let poses = world.object_poses();
+        let obstacles = Scene {
+            objects: world
+                .object_specs()
+                .filter(|o| o.kind != ObjectKind::Table && o.id != block.id)
+                .map(|o| {
+                    let mut o = o.clone();
+                    let pose = poses[&o.id];
+                    o.position = pose.translation.vector.into();
+                    o.yaw = pose.rotation.euler_angles().2;
+                    o
+                })
+                .collect(),
+        };
+        let mut checker = CollisionChecker::new(body.clone());
+        checker.set_objects(&collision_objects(&obstacles));
+        let bin_centre = Point3::from(poses[bin].translation.vector);
+        PhysicsObserver {
+            checker,
+            block: block.clone(),
+            bin_centre,
+        }
+    }
+
+    /// The state now; attaches the block to the arm's body when the fingers have taken it.
+    pub fn state(&mut self, world: &SimWorld) -> TaskState {
+        let id = self.block.id.as_str();
+        let gripper = world.gripper_state();
+        let holding = gripper.holding() == Some(id);
+        let (q, tcp) = (world.joint_positions(), world.tcp_pose());
+        let block = world.object_pose(id).expect("the block exists");
+        if holding != self.checker.held().is_some() {
+            let held = holding.then(|| AttachedObject {
+                name: id.into(),
+                tcp_to_object: tcp.inverse() * block,
+                half_extents: Vector3::from(self.block.size) * 0.5,
+            });
+            self.checker.set_held(held.as_ref());
+        }
+        let finger = world.finger_positions().first().copied().unwrap_or(0.0);
+        TaskState {
+            q,
+            qdot: world.joint_velocities(),
+            tcp,
+            block: Point3::from(block.translation.vector),
+            bin: self.bin_centre,
+            closed: gripper.is_closed(),
+            holding,
+            nearest: nearest_obstacles(&self.checker, &q, finger),
+        }
+    }
+}
+
 /// [`run_pick_place`] with the task config the policy was trained with.
 pub fn run_pick_place_with(
     world: &mut SimWorld,
     policy: &ActorCritic,
+    body: &ArmBody,
     block: &str,
     bin: &str,
     timeout: f64,
@@ -123,13 +195,6 @@ pub fn run_pick_place_with(
     }
     let block_spec = object_of_kind(world, block, ObjectKind::Block)?;
     let bin_spec = object_of_kind(world, bin, ObjectKind::Bin)?;
-    let bin_centre = Point3::from(
-        world
-            .object_pose(bin)
-            .expect("the bin exists")
-            .translation
-            .vector,
-    );
     let block_position = |w: &SimWorld| {
         Point3::from(
             w.object_pose(block)
@@ -138,6 +203,7 @@ pub fn run_pick_place_with(
                 .vector,
         )
     };
+    let mut observer = PhysicsObserver::new(world, body, &block_spec, bin);
     let velocity_limits = world.joint_limits().map(|l| l.velocity);
     let dt = config.dt();
     let t0 = world.time();
@@ -156,16 +222,7 @@ pub fn run_pick_place_with(
             reason = format!("timeout after {timeout} s");
             break;
         }
-        let gripper = world.gripper_state();
-        let state = TaskState {
-            q: world.joint_positions(),
-            qdot: world.joint_velocities(),
-            tcp: world.tcp_pose(),
-            block: block_position(world),
-            bin: bin_centre,
-            closed: gripper.is_closed(),
-            holding: gripper.holding() == Some(block),
-        };
+        let state = observer.state(world);
         let action = policy.act(&observation(config, &state))?;
         let g = action[PICK_PLACE_ACTION_SIZE - 1] as f64;
         if g > config.close_threshold && !state.closed {

@@ -6,6 +6,8 @@ use serde::Deserialize;
 
 use arm_cell::Workspace;
 
+use super::scenes::ClutteredScenes;
+
 /// An axis-aligned rectangle on the table (base frame, m).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -62,6 +64,10 @@ pub struct PickPlaceTaskConfig {
     pub action_scale: f64,
     /// Joint acceleration limit of the kinematic training model (rad/s²).
     pub acceleration_limit: f64,
+    /// When set, each episode's block and bin come from a cluttered cell of this
+    /// distribution (the experiment's), with the other blocks, bins and pillars standing
+    /// around them as obstacles; the regions, separation and yaw range below are unused.
+    pub clutter: Option<ClutteredScenes>,
     /// Where block centres are drawn (on the table) and where bin centres are drawn.
     pub block_region: TableRegion,
     pub bin_region: TableRegion,
@@ -93,7 +99,8 @@ pub struct PickPlaceTaskConfig {
     pub random_start_probability: f64,
     pub start_region: Workspace,
     /// Training only (evaluation always starts as above): with this probability an
-    /// episode starts with the open fingers a few cm over the block, and with
+    /// episode starts with the fingers a few cm over the block (open, or a third of the
+    /// time closed on nothing, as a close too early leaves them), and with
     /// `holding_start_probability` with the block already in the closed gripper over the
     /// workspace. The policy, reward and task are unchanged; the starts only let PPO see
     /// grasps and releases early instead of waiting for random exploration to find them.
@@ -120,6 +127,7 @@ impl Default for PickPlaceTaskConfig {
             open_threshold: -0.5,
             action_scale: 1.0,
             acceleration_limit: arm_model::DEFAULT_ACCELERATION_LIMIT,
+            clutter: None,
             // The default scenes' blocks (x 0.40–0.52, |y| ≤ 0.20) and bins (x 0.28–0.62,
             // |y| ≤ 0.40) with a margin.
             block_region: TableRegion {
@@ -248,6 +256,9 @@ impl PickPlaceTaskConfig {
         ];
         if finite.iter().any(|v| !v.is_finite()) {
             return Some("task weights, penalties and funnel values must be finite".into());
+        }
+        if let Some(p) = self.clutter.as_ref().and_then(ClutteredScenes::problem) {
+            return Some(format!("task.{p}"));
         }
         self.block_region
             .problem("block_region")

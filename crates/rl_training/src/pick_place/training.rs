@@ -12,7 +12,7 @@ use super::environment::{PickPlaceEnding, PickPlaceEnv};
 use super::evaluation::KinematicEvaluation;
 use super::layout::{LayoutPool, PickPlaceLayout, Placement};
 use super::task::PickPlaceTaskConfig;
-use crate::environment::Evaluation;
+use crate::environment::{Environment, Evaluation};
 use crate::ppo::{PpoConfig, UpdateStats};
 use crate::reach::ReachablePool;
 use crate::rng::Rng;
@@ -23,7 +23,8 @@ pub const PICK_PLACE_KIND: &str = "pick_place";
 /// A whole-task training run.
 pub type PickPlaceTrainingConfig = TrainingConfig<PickPlaceTaskConfig>;
 
-/// The held-out evaluation layouts of a run (own pool, own seed).
+/// The held-out evaluation layouts of a run (own pool, own seed), each starting clear of
+/// the obstacles.
 pub fn evaluation_layouts(
     run: &PickPlaceTrainingConfig,
     model: &RobotModel,
@@ -34,12 +35,20 @@ pub fn evaluation_layouts(
         512,
         run.evaluation.seed ^ 0xe7a1,
     );
-    pool.episodes(
-        &run.task,
-        &model.arm_limits(),
-        run.evaluation.episodes,
-        run.evaluation.seed,
-    )
+    let n = run.evaluation.episodes;
+    let candidates = pool.episodes(&run.task, &model.arm_limits(), 2 * n, run.evaluation.seed);
+    let task = Arc::new(run.task.clone());
+    let mut env = evaluation_envs(model, &task, &candidates, 1)
+        .pop()
+        .expect("evaluation_envs gives at least one");
+    candidates
+        .into_iter()
+        .filter(|l| {
+            env.reset_to(l);
+            env.starts_clear()
+        })
+        .take(n)
+        .collect()
 }
 
 /// Environments for evaluating `layouts` (which they reset to; their own draws unused).
@@ -56,6 +65,7 @@ pub fn evaluation_envs(
                 block: l.block,
                 block_yaw: l.block_yaw,
                 bin: l.bin,
+                others: l.others.clone(),
                 pregrasp: [l.start; 2],
                 release: l.start,
             })

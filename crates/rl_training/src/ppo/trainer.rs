@@ -171,12 +171,11 @@ impl PpoTrainer {
                 let noise = Tensor::from_slice(&noise).view([n as i64, gaussian]);
                 // Drawn only for a gripper choice, so a Gaussian-only policy's noise stream
                 // is what it always was.
-                let uniform: Vec<f32> = if distribution.gripper_logits.is_some() {
-                    (0..n).map(|_| self.rng.uniform() as f32).collect()
-                } else {
-                    vec![0.0; n]
-                };
-                let a = distribution.sample(&noise, &Tensor::from_slice(&uniform));
+                let uniform = distribution.gripper_logits.is_some().then(|| {
+                    let u: Vec<f32> = (0..n).map(|_| self.rng.uniform() as f32).collect();
+                    Tensor::from_slice(&u)
+                });
+                let a = distribution.sample(&noise, uniform.as_ref());
                 let lp = distribution.log_prob(&a);
                 (to_vec(&a), to_vec(&lp), to_vec(&value))
             };

@@ -75,13 +75,15 @@ impl ActionDistribution {
         }
     }
 
-    /// A sample from standard normal noise (batch × gaussian) and uniform draws in [0, 1)
-    /// (batch; used only by the gripper's choice).
-    pub fn sample(&self, normal: &Tensor, uniform: &Tensor) -> Tensor {
+    /// A sample from standard normal noise (batch × gaussian) and, for the gripper's choice,
+    /// uniform draws in [0, 1) (batch). Panics when the distribution has a gripper choice
+    /// and no draws are given.
+    pub fn sample(&self, normal: &Tensor, uniform: Option<&Tensor>) -> Tensor {
         let continuous = &self.mean + self.log_std.exp() * normal;
         match &self.gripper_logits {
             None => continuous,
             Some(logits) => {
+                let uniform = uniform.expect("a gripper choice is drawn from uniform draws");
                 // Inverse-CDF sampling: the option is how many cumulative probabilities the
                 // draw passes.
                 let cumulative = logits.softmax(-1, Kind::Float).cumsum(-1, Kind::Float);
@@ -196,7 +198,7 @@ mod tests {
         let d = choice(&logits);
         let uniform: Vec<f32> = (0..n).map(|i| (i as f32 + 0.5) / n as f32).collect();
         let normal = Tensor::zeros([n as i64, 2], (Kind::Float, tch::Device::Cpu));
-        let a = values(&d.sample(&normal, &Tensor::from_slice(&uniform)));
+        let a = values(&d.sample(&normal, Some(&Tensor::from_slice(&uniform))));
         let share = |v: f32| a.chunks(3).filter(|r| r[2] == v).count() as f64 / n as f64;
         assert!((share(-1.0) - 0.1).abs() < 0.01, "{}", share(-1.0));
         assert!((share(0.0) - 0.2).abs() < 0.01, "{}", share(0.0));

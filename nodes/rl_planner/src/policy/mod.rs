@@ -11,6 +11,6 @@ pub use distribution::{ActionDistribution, GripperAction};
 pub use features::{FeatureMap, InputFeatures, PRECISION_SCALE};
 pub use network::{ActorCritic, PolicyError, PolicySpec};
 pub use observation::{
-    joint_velocities, observation, ACTION_SIZE, OBSERVATION_SIZE, PICK_PLACE_ACTION_SIZE,
-    PICK_PLACE_OBSERVATION_SIZE,
+    joint_velocities, observation, obstacle_proximity, ACTION_SIZE, OBSERVATION_SIZE,
+    OBSTACLE_GROUPS, OBSTACLE_RANGE, PICK_PLACE_ACTION_SIZE, PICK_PLACE_OBSERVATION_SIZE,
 };

@@ -1,9 +1,13 @@
 //! What the policies see and what their actions mean: the paper's 18-value state of a
-//! sub-goal (q, q̇, TCP xyz, target xyz) and the layout of the whole task's 32-value
-//! observation; six normalised joint velocities (and the gripper) out. Training and the
+//! sub-goal (q, q̇, TCP xyz, target xyz) and the layout of the whole task's 44-value
+//! observation, the obstacles near each stretch of the arm among it; six normalised joint
+//! velocities (and the gripper) out. Training and the
 //! executor both build observations here, so a trained policy sees at run time what it
 //! saw in training.
 
+use std::ops::RangeInclusive;
+
+use arm_model::collision::NearestPoints;
 use arm_model::{JointVector, ARM_DOF};
 use nalgebra::Point3;
 
@@ -47,7 +51,7 @@ pub fn joint_velocities(action: &[f32], velocity_limits: &JointVector, scale: f6
 
 /// Values in the whole pick-and-place task's observation (the pure-RL baseline's policy;
 /// rl_training builds it).
-pub const PICK_PLACE_OBSERVATION_SIZE: usize = 32;
+pub const PICK_PLACE_OBSERVATION_SIZE: usize = 44;
 /// Six normalised joint velocities and the gripper action.
 pub const PICK_PLACE_ACTION_SIZE: usize = ARM_DOF + 1;
 
@@ -68,4 +72,60 @@ pub mod pick_place_layout {
     pub const TOOL_Z: usize = 26;
     /// The block centre in the TCP frame: how the fingers are placed around it.
     pub const BLOCK_IN_TCP: usize = 29;
+    /// Per stretch of [`super::OBSTACLE_GROUPS`], four values of
+    /// [`super::obstacle_proximity`].
+    pub const OBSTACLES: usize = 32;
+}
+
+/// The stretches of the arm whose nearest obstacle the whole-task policy sees, as
+/// collision-model anchors: the upper arm and elbow (links 1–3), the wrist (links 4–5),
+/// the tool (flange, gripper, fingers and the held block).
+pub const OBSTACLE_GROUPS: [RangeInclusive<usize>; 3] = [1..=3, 4..=5, ARM_DOF..=ARM_DOF];
+/// Obstacles further than this from a stretch are not seen (m).
+pub const OBSTACLE_RANGE: f64 = 0.20;
+
+/// What the policy sees of the obstacle nearest each stretch: its proximity
+/// p = 1 − d / [`OBSTACLE_RANGE`] (0 out of range, 1 touching), and the direction from the
+/// stretch to the obstacle scaled by p, so that only near obstacles weigh.
+pub fn obstacle_proximity(
+    nearest: &[Option<NearestPoints>; OBSTACLE_GROUPS.len()],
+) -> [f32; 4 * OBSTACLE_GROUPS.len()] {
+    let mut out = [0f32; 4 * OBSTACLE_GROUPS.len()];
+    for (g, near) in nearest.iter().enumerate() {
+        let Some(n) = near else { continue };
+        let p = (1.0 - n.distance / OBSTACLE_RANGE).clamp(0.0, 1.0);
+        let towards = n.on_object - n.on_body;
+        let norm = towards.norm();
+        if norm > 1e-9 {
+            for k in 0..3 {
+                out[4 * g + k] = (towards[k] / norm * p) as f32;
+            }
+        }
+        out[4 * g + 3] = p as f32;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_obstacle_weighs_more_the_nearer_it_is_and_points_from_the_arm_to_it() {
+        let near = |d: f64| NearestPoints {
+            distance: d,
+            on_body: Point3::new(0.4, 0.0, 0.2),
+            on_object: Point3::new(0.4, d, 0.2),
+        };
+        let o = obstacle_proximity(&[None, Some(near(0.05)), Some(near(0.0))]);
+        // Out of range: nothing.
+        assert_eq!(o[..4], [0.0; 4]);
+        // 5 cm of a 20 cm range: proximity 0.75, towards +y.
+        assert_eq!(o[4..8], [0.0, 0.75, 0.0, 0.75]);
+        // Touching: proximity 1, no direction.
+        assert_eq!(o[8..], [0.0, 0.0, 0.0, 1.0]);
+        // Beyond the range (a horizon set wider): still nothing.
+        let o = obstacle_proximity(&[Some(near(0.3)), None, None]);
+        assert_eq!(o, [0.0; 12]);
+    }
 }
