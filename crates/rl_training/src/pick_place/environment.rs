@@ -1,7 +1,8 @@
 //! The whole pick-and-place as an RL environment on the kinematic arm: the joint
 //! velocities and the gripper action in, the [`observation`] out, the composite reward of
 //! [`PickPlaceTaskConfig`], the gripper and the contacts emulated as
-//! [`gripper`](super::gripper) describes.
+//! [`gripper`](super::gripper) describes, and the arm's whole body against the layout's
+//! obstacles from the collision model (what the policy sees of them, and their contacts).
 
 use std::sync::Arc;
 
