@@ -51,7 +51,8 @@ pub fn joint_velocities(action: &[f32], velocity_limits: &JointVector, scale: f6
 
 /// Values in the whole pick-and-place task's observation (the pure-RL baseline's policy;
 /// rl_training builds it).
-pub const PICK_PLACE_OBSERVATION_SIZE: usize = 44;
+pub const PICK_PLACE_OBSERVATION_SIZE: usize =
+    pick_place_layout::OBSTACLES + OBSTACLE_VALUES * OBSTACLE_GROUPS.len();
 /// Six normalised joint velocities and the gripper action.
 pub const PICK_PLACE_ACTION_SIZE: usize = ARM_DOF + 1;
 
@@ -81,6 +82,8 @@ pub mod pick_place_layout {
 /// collision-model anchors: the upper arm and elbow (links 1–3), the wrist (links 4–5),
 /// the tool (flange, gripper, fingers and the held block).
 pub const OBSTACLE_GROUPS: [RangeInclusive<usize>; 3] = [1..=3, 4..=5, ARM_DOF..=ARM_DOF];
+/// Values per stretch in the observation: the scaled direction (3) and the proximity.
+const OBSTACLE_VALUES: usize = 4;
 /// Obstacles further than this from a stretch are not seen (m).
 pub const OBSTACLE_RANGE: f64 = 0.20;
 
@@ -89,19 +92,20 @@ pub const OBSTACLE_RANGE: f64 = 0.20;
 /// stretch to the obstacle scaled by p, so that only near obstacles weigh.
 pub fn obstacle_proximity(
     nearest: &[Option<NearestPoints>; OBSTACLE_GROUPS.len()],
-) -> [f32; 4 * OBSTACLE_GROUPS.len()] {
-    let mut out = [0f32; 4 * OBSTACLE_GROUPS.len()];
+) -> [f32; OBSTACLE_VALUES * OBSTACLE_GROUPS.len()] {
+    let mut out = [0f32; OBSTACLE_VALUES * OBSTACLE_GROUPS.len()];
     for (g, near) in nearest.iter().enumerate() {
         let Some(n) = near else { continue };
         let p = (1.0 - n.distance / OBSTACLE_RANGE).clamp(0.0, 1.0);
         let towards = n.on_object - n.on_body;
         let norm = towards.norm();
+        let at = OBSTACLE_VALUES * g;
         if norm > 1e-9 {
             for k in 0..3 {
-                out[4 * g + k] = (towards[k] / norm * p) as f32;
+                out[at + k] = (towards[k] / norm * p) as f32;
             }
         }
-        out[4 * g + 3] = p as f32;
+        out[at + 3] = p as f32;
     }
     out
 }
