@@ -473,6 +473,39 @@ fn a_start_closed_on_nothing_is_a_third_of_the_pregrasp_starts_and_the_policy_ca
     assert!(env.gripper().is_holding());
 }
 
+#[test]
+fn approach_starts_spread_from_the_evaluation_starts_to_just_over_the_block_with_the_fingers_open()
+{
+    let model = model();
+    let kin = ArmKinematics::new(&model);
+    let config = PickPlaceTaskConfig {
+        approach_start_probability: 1.0,
+        ..Default::default()
+    };
+    let pool = LayoutPool::sample(&kin, &config, 64, 3);
+    let mut rng = Rng::new(5);
+    // How far the TCP starts from the pose 5 cm over its block, as a fraction of the
+    // farthest start: the segment's whole length is covered, near and far.
+    let offsets: Vec<f64> = (0..400)
+        .map(|_| {
+            let l = pool.draw_training(&config, &model.arm_limits(), &mut rng);
+            assert!(!l.closed && !l.holding);
+            let over = l.block + nalgebra::Vector3::z() * 0.05;
+            (kin.tcp_position(&l.start) - over).norm()
+        })
+        .collect();
+    let near = offsets.iter().filter(|d| **d < 0.03).count();
+    let far = offsets.iter().filter(|d| **d > 0.20).count();
+    assert!(near > 20 && far > 100, "{near} near, {far} far of 400");
+    let too_many = PickPlaceTaskConfig {
+        pregrasp_start_probability: 0.5,
+        holding_start_probability: 0.3,
+        approach_start_probability: 0.3,
+        ..Default::default()
+    };
+    assert!(too_many.problem().unwrap().contains("approach"));
+}
+
 fn shipped_policy(model: &RobotModel) -> ActorCritic {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../assets/policies/pick_place.safetensors");
@@ -583,6 +616,7 @@ fn the_shipped_config_differs_from_the_defaults_in_training_starts_only() {
     let normalised = PickPlaceTaskConfig {
         pregrasp_start_probability: defaults.pregrasp_start_probability,
         holding_start_probability: defaults.holding_start_probability,
+        approach_start_probability: defaults.approach_start_probability,
         max_steps: defaults.max_steps,
         clutter: defaults.clutter.clone(),
         ..shipped

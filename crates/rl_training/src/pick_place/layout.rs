@@ -117,7 +117,7 @@ impl LayoutPool {
     }
 
     /// An episode as training draws it: the evaluation starts, or with the config's
-    /// probabilities a pre-grasp or holding start.
+    /// probabilities a pre-grasp, holding or approach start.
     pub fn draw_training(
         &self,
         config: &PickPlaceTaskConfig,
@@ -132,36 +132,45 @@ impl LayoutPool {
             })
         };
         let p = &self.placements[rng.index(self.placements.len())];
-        let (block, block_yaw, bin, others) = (p.block, p.block_yaw, p.bin, p.others.clone());
-        if u < config.pregrasp_start_probability {
+        let between = |a: &JointVector, b: &JointVector, t: f64| -> JointVector {
+            std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
+        };
+        let pregrasp = config.pregrasp_start_probability;
+        let holding = pregrasp + config.holding_start_probability;
+        let approach = holding + config.approach_start_probability;
+        // (start, holding, closed) of a training start on this placement.
+        let start = if u < pregrasp {
             // Inside the grasp box or just above the block, fingers open; or just above
             // with the fingers closed on nothing.
             let k = rng.index(3);
-            let q = p.pregrasp[k.min(1)];
-            l = PickPlaceLayout {
-                block,
-                block_yaw,
-                bin,
-                others,
-                start: near(&q, rng),
-                holding: false,
-                closed: k == 2,
-            };
-        } else if u < config.pregrasp_start_probability + config.holding_start_probability {
+            Some((near(&p.pregrasp[k.min(1)], rng), false, k == 2))
+        } else if u < holding {
             // Half over the bin, ready to let go; half anywhere, to carry.
             let start = if rng.uniform() < 0.5 {
                 near(&p.release, rng)
             } else {
                 self.starts.configurations[rng.index(self.starts.len())]
             };
+            Some((start, true, true))
+        } else if u < approach {
+            // Somewhere between where evaluation starts and just over this block.
+            Some((
+                between(&l.start, &p.pregrasp[1], rng.uniform()),
+                false,
+                false,
+            ))
+        } else {
+            None
+        };
+        if let Some((start, holding, closed)) = start {
             l = PickPlaceLayout {
-                block,
-                block_yaw,
-                bin,
-                others,
+                block: p.block,
+                block_yaw: p.block_yaw,
+                bin: p.bin,
+                others: p.others.clone(),
                 start,
-                holding: true,
-                closed: true,
+                holding,
+                closed,
             };
         }
         l

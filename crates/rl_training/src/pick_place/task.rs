@@ -51,6 +51,10 @@ pub struct PickPlaceTaskConfig {
     pub progress_weight: f64,
     /// Weight of −(1 − cos tilt) per step: keeps the tool pointing down.
     pub orientation_weight: f64,
+    /// Cost of every control step, in both phases; 0 is the paper's reward. It makes
+    /// hovering over the block until the time limit (a few reward points otherwise) cost
+    /// more than a try at the grasp, which risks the failure penalty.
+    pub time_weight: f64,
     /// Cost of closing the gripper on nothing.
     pub empty_close_penalty: f64,
     /// Cost of an episode-ending failure: a collision with the table or a bin, knocking
@@ -106,6 +110,11 @@ pub struct PickPlaceTaskConfig {
     /// grasps and releases early instead of waiting for random exploration to find them.
     pub pregrasp_start_probability: f64,
     pub holding_start_probability: f64,
+    /// Training only: with this probability an episode starts on the way to the block, at
+    /// a uniform fraction of the joint-space segment from an evaluation start to the pose
+    /// 5 cm over the block, gripper open. Why: the grasp's reward then reaches the far
+    /// starts' value in steps, instead of waiting for a lucky approach.
+    pub approach_start_probability: f64,
 }
 
 impl Default for PickPlaceTaskConfig {
@@ -121,6 +130,7 @@ impl Default for PickPlaceTaskConfig {
             place_weight: 10.0,
             progress_weight: 100.0,
             orientation_weight: 0.5,
+            time_weight: 0.0,
             empty_close_penalty: 1.0,
             failure_penalty: 200.0,
             close_threshold: 0.5,
@@ -157,6 +167,7 @@ impl Default for PickPlaceTaskConfig {
             },
             pregrasp_start_probability: 0.0,
             holding_start_probability: 0.0,
+            approach_start_probability: 0.0,
         }
     }
 }
@@ -218,10 +229,12 @@ impl PickPlaceTaskConfig {
             self.random_start_probability,
             self.pregrasp_start_probability,
             self.holding_start_probability,
+            self.approach_start_probability,
         ];
-        if p.iter().any(|v| !(0.0..=1.0).contains(v)) || p[1] + p[2] > 1.0 {
+        if p.iter().any(|v| !(0.0..=1.0).contains(v)) || p[1] + p[2] + p[3] > 1.0 {
             return Some(
-                "task start probabilities must be in [0, 1], pregrasp + holding at most 1".into(),
+                "task start probabilities must be in [0, 1], pregrasp + holding + approach at most 1"
+                    .into(),
             );
         }
         if !(self.open_threshold < self.close_threshold
@@ -246,6 +259,7 @@ impl PickPlaceTaskConfig {
             self.place_weight,
             self.progress_weight,
             self.orientation_weight,
+            self.time_weight,
             self.empty_close_penalty,
             self.failure_penalty,
             self.block_yaw_range,
@@ -269,7 +283,7 @@ impl PickPlaceTaskConfig {
     /// The per-step reward: the paper's composite (10·r_target + 1·r_dist + 10·r_place
     /// with the default weights) plus the shaping and penalty terms above.
     pub fn reward(&self, phase: Phase, e: &StepEvents) -> f64 {
-        let mut r = -self.orientation_weight * e.tilt_cost;
+        let mut r = -self.orientation_weight * e.tilt_cost - self.time_weight;
         if !e.phase_changed {
             r += self.progress_weight * (e.distance_before - e.distance_after);
         }
@@ -329,6 +343,20 @@ mod tests {
             ..e
         };
         assert!((c.reward(Phase::Grasp, &x) + 1.3).abs() < 1e-9);
+    }
+
+    #[test]
+    fn every_step_costs_the_time_weight_in_either_phase() {
+        let c = PickPlaceTaskConfig {
+            orientation_weight: 0.0,
+            distance_weight: 0.0,
+            place_distance_coef: 0.0,
+            time_weight: 0.2,
+            ..Default::default()
+        };
+        let e = StepEvents::default();
+        assert!((c.reward(Phase::Grasp, &e) + 0.2).abs() < 1e-12);
+        assert!((c.reward(Phase::Place, &e) + 0.2).abs() < 1e-12);
     }
 
     #[test]
