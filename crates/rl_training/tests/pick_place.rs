@@ -484,13 +484,14 @@ fn approach_starts_spread_from_the_evaluation_starts_to_just_over_the_block_with
     };
     let pool = LayoutPool::sample(&kin, &config, 64, 3);
     let mut rng = Rng::new(5);
-    // How far the TCP starts from the pose 5 cm over its block, as a fraction of the
-    // farthest start: the segment's whole length is covered, near and far.
+    // How far (m) the TCP starts from where the segments end, over each block: the
+    // segments' whole length is covered, near and far.
+    let height = rl_training::pick_place::layout::PREGRASP_HEIGHTS[1];
     let offsets: Vec<f64> = (0..400)
         .map(|_| {
             let l = pool.draw_training(&config, &model.arm_limits(), &mut rng);
             assert!(!l.closed && !l.holding);
-            let over = l.block + nalgebra::Vector3::z() * 0.05;
+            let over = l.block + nalgebra::Vector3::z() * height;
             (kin.tcp_position(&l.start) - over).norm()
         })
         .collect();

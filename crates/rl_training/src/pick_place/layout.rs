@@ -132,9 +132,6 @@ impl LayoutPool {
             })
         };
         let p = &self.placements[rng.index(self.placements.len())];
-        let between = |a: &JointVector, b: &JointVector, t: f64| -> JointVector {
-            std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
-        };
         let pregrasp = config.pregrasp_start_probability;
         let holding = pregrasp + config.holding_start_probability;
         let approach = holding + config.approach_start_probability;
@@ -154,11 +151,9 @@ impl LayoutPool {
             Some((start, true, true))
         } else if u < approach {
             // Somewhere between where evaluation starts and just over this block.
-            Some((
-                between(&l.start, &p.pregrasp[1], rng.uniform()),
-                false,
-                false,
-            ))
+            let (t, from, to) = (rng.uniform(), l.start, p.pregrasp[1]);
+            let start = std::array::from_fn(|i| from[i] + t * (to[i] - from[i]));
+            Some((start, false, false))
         } else {
             None
         };
