@@ -10,6 +10,8 @@
 # goal) + 10·r_place (+100 on a release over the bin, −0.1·distance to the release point),
 # plus potential-based progress shaping, a tilt cost, and penalties for empty closes and
 # for episode-ending failures (collisions, knocking the block, dropping it).
+# Training imitates a scripted grasp in its first half (`demonstrations:` below); the
+# deployed policy is still the one learnt policy for the whole task, with no planner.
 kind: pick_place
 name: pick_place
 seed: 1
@@ -40,3 +42,14 @@ ppo:
   initial_log_std: -1.0
   features: pick_place
   gripper: open_keep_close
+# A scripted grasp (rl_training::pick_place::demonstration: IK towards the task's grasp
+# goal, then a close) run from 256 training starts with noise on its joint actions; the
+# policy is cloned on its clean actions for 3,000 minibatches before the first rollout, then
+# imitates them beside PPO's loss with a weight falling from 1 to 0 by half the budget.
+# Without it, when a seed first grasps was luck (0.6 to over 4 M steps).
+demonstrations:
+  episodes: 256
+  pretrain_steps: 3000
+  weight: 1.0
+  until: 0.5
+  noise: 0.2

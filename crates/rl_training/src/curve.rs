@@ -15,13 +15,13 @@ pub fn write_csv(
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(
         f,
-        "update,env_steps,learning_rate,episodes,mean_return,train_success_rate,mean_episode_length,policy_loss,value_loss,entropy,approx_kl,clip_fraction,std,eval_success_rate,eval_final_distance,wall_s"
+        "update,env_steps,learning_rate,episodes,mean_return,train_success_rate,mean_episode_length,policy_loss,value_loss,entropy,approx_kl,clip_fraction,std,eval_success_rate,eval_final_distance,wall_s,imitation_weight,imitation_loss"
     )?;
     for u in updates {
         let e = evaluations.iter().find(|e| e.env_steps == u.env_steps);
         writeln!(
             f,
-            "{},{},{:.3e},{},{:.3},{:.4},{:.2},{:.5},{:.5},{:.4},{:.5},{:.4},{:.4},{},{},{}",
+            "{},{},{:.3e},{},{:.3},{:.4},{:.2},{:.5},{:.5},{:.4},{:.5},{:.4},{:.4},{},{},{},{:.4},{:.5}",
             u.update,
             u.env_steps,
             u.learning_rate,
@@ -40,6 +40,8 @@ pub fn write_csv(
             e.map(|e| format!("{:.4}", e.mean_final_distance))
                 .unwrap_or_default(),
             e.map(|e| format!("{:.2}", e.wall_s)).unwrap_or_default(),
+            u.imitation_weight,
+            u.imitation_loss,
         )?;
     }
     f.flush()

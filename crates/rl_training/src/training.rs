@@ -11,7 +11,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::environment::{evaluate, Environment, Evaluation, VecEnv};
-use crate::ppo::{PpoConfig, PpoTrainer, UpdateStats};
+use crate::ppo::{DemonstrationConfig, Demonstrations, PpoConfig, PpoTrainer, UpdateStats};
 use crate::rng::Rng;
 use rl_planner::ActorCritic;
 
@@ -72,6 +72,19 @@ pub trait TrainingTask: Clone + Debug + PartialEq + DeserializeOwned {
         episodes: &[<Self::Env as Environment>::Episode],
         n: usize,
     ) -> Vec<Self::Env>;
+    /// Demonstrations of the task collected on `env` (one of the training environments,
+    /// reset afterwards), for a run with a `demonstrations:` section; None when the task
+    /// has no demonstrator (the run's config is then refused).
+    fn demonstrations(
+        _run: &TrainingConfig<Self>,
+        _config: &DemonstrationConfig,
+        _model: &RobotModel,
+        _env: &mut Self::Env,
+    ) -> Option<Demonstrations> {
+        None
+    }
+    /// Whether [`TrainingTask::demonstrations`] gives any.
+    const DEMONSTRATED: bool = false;
     /// Tells the log what the latest update's episodes did (optional).
     fn log_update(
         _stats: &UpdateStats,
@@ -103,6 +116,8 @@ pub struct TrainingConfig<T> {
     pub evaluation: EvaluationConfig,
     pub task: T,
     pub ppo: PpoConfig,
+    /// Demonstrations to imitate early in training (tasks with a demonstrator only).
+    pub demonstrations: Option<DemonstrationConfig>,
 }
 
 impl<T: TrainingTask> Default for TrainingConfig<T> {
@@ -151,6 +166,17 @@ impl<T: TrainingTask> TrainingConfig<T> {
         }
         if self.evaluation.every == 0 || self.evaluation.episodes == 0 {
             return Some("evaluation.every and evaluation.episodes must be at least 1".into());
+        }
+        if let Some(d) = &self.demonstrations {
+            if !T::DEMONSTRATED {
+                return Some(format!(
+                    "demonstrations: the {} task has no demonstrator",
+                    T::KIND
+                ));
+            }
+            if let Some(p) = d.problem() {
+                return Some(p);
+            }
         }
         self.task.problem(self).or_else(|| self.ppo.problem())
     }
@@ -230,12 +256,25 @@ pub fn train<T: TrainingTask>(
     tch::set_num_threads(config.threads);
     let start = Instant::now();
     let mut rng = Rng::new(config.seed);
-    let envs = T::training_envs(config, model, &mut rng)?;
+    let mut envs = T::training_envs(config, model, &mut rng)?;
+    let demonstrations = config.demonstrations.as_ref().map(|d| {
+        let shown = T::demonstrations(config, d, model, &mut envs[0]).unwrap_or_default();
+        tracing::info!(
+            episodes = shown.episodes,
+            tried = shown.tried,
+            steps = shown.steps(<T::Env as Environment>::ACTION_SIZE),
+            "demonstrations collected"
+        );
+        (shown, d.clone())
+    });
     let mut vec_env = VecEnv::new(envs);
     let eval_episodes = T::evaluation_episodes(config, model);
     let mut eval_envs = T::evaluation_envs(config, model, &eval_episodes, EVALUATION_BATCH);
     let mut trainer =
         PpoTrainer::new(config.ppo.clone(), config.seed, model, &vec_env).map_err(in_memory)?;
+    if let Some((shown, d)) = demonstrations {
+        trainer.imitate(&shown, d);
+    }
     let mut updates = Vec::new();
     let mut evaluations = Vec::new();
     let mut reached: Vec<ThresholdReached> = Vec::new();

@@ -10,6 +10,7 @@ use arm_model::collision::ArmBody;
 use arm_model::{ArmKinematics, IkOptions, RobotModel};
 use nalgebra::Point3;
 use rl_planner::ActorCritic;
+use rl_training::pick_place::demonstration::{self, scripted_grasp};
 use rl_training::pick_place::observation::observation;
 use rl_training::pick_place::scenes::ClutteredScenes;
 use rl_training::pick_place::{
@@ -17,6 +18,7 @@ use rl_training::pick_place::{
     PickPlaceTaskConfig, PickPlaceTrainingConfig, BIN_ID, BLOCK_ID,
 };
 use rl_training::pick_place::{run_pick_place, PhysicsObserver, PickPlaceError};
+use rl_training::ppo::DemonstrationConfig;
 use rl_training::{Environment, Rng};
 use sim_node::{PhysicsConfig, SimWorld};
 
@@ -42,19 +44,12 @@ fn env(model: &RobotModel, config: PickPlaceTaskConfig) -> PickPlaceEnv {
     PickPlaceEnv::new(model, Arc::new(config), pool, Rng::new(0))
 }
 
-/// Joint-space P control towards the tool-down IK solution of `target`, as normalised
-/// actions, with the gripper action `gripper`.
+/// The scripted grasp's joint-space P control towards the tool-down IK solution of
+/// `target`, with the gripper action `gripper`.
 fn toward(kin: &ArmKinematics, env: &PickPlaceEnv, target: Point3<f64>, gripper: f32) -> Vec<f32> {
-    let q = env.state().q;
-    let goal = kin
-        .inverse_tcp_position(&target, &q, &IkOptions::pointing_down())
+    demonstration::toward(kin, &env.state().q, &target, gripper)
         .expect("scripted waypoints are reachable")
-        .q;
-    let mut a: Vec<f32> = (0..6)
-        .map(|i| ((goal[i] - q[i]) * 3.0).clamp(-1.0, 1.0) as f32)
-        .collect();
-    a.push(gripper);
-    a
+        .to_vec()
 }
 
 /// Drives the TCP through `waypoints` (each until within 3 mm), holding `gripper`.
@@ -663,4 +658,134 @@ fn a_block_let_go_on_the_move_flies_past_the_bin() {
     let r = e.step(&let_go);
     assert!(r.terminated && r.success, "{r:?} at {}", e.block_position());
     assert_eq!(e.outcome(), EpisodeOutcome::Placed);
+}
+
+/// The shipped whole-task config.
+fn shipped_run() -> PickPlaceTrainingConfig {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../params/training/pick_place.yaml");
+    PickPlaceTrainingConfig::from_yaml_file(&path).unwrap()
+}
+
+#[test]
+fn the_scripted_grasp_grasps_in_most_held_out_cells_without_touching_anything() {
+    let model = model();
+    let run = shipped_run();
+    let layouts = evaluation_layouts(&run, &model);
+    let task = Arc::new(run.task.clone());
+    let mut env = rl_training::pick_place::evaluation_envs(&model, &task, &layouts, 1)
+        .pop()
+        .unwrap();
+    let mut outcomes = std::collections::BTreeMap::<_, usize>::new();
+    for l in &layouts {
+        env.reset_to(l);
+        while let Some(a) = scripted_grasp(&env) {
+            let r = env.step(&a);
+            if r.terminated || r.truncated {
+                break;
+            }
+        }
+        *outcomes.entry((env.outcome(), env.grasped())).or_default() += 1;
+    }
+    // It knows nothing of the pillars and bins on its joint-space way (6 % of cells).
+    let grasped = outcomes[&(EpisodeOutcome::Running, true)];
+    assert!(grasped >= layouts.len() * 9 / 10, "{outcomes:?}");
+}
+
+#[test]
+fn demonstrations_keep_grasping_episodes_only_with_the_scripted_actions_not_the_noisy_ones() {
+    let model = model();
+    let run = shipped_run();
+    let pool = Arc::new(LayoutPool::sample(
+        &ArmKinematics::new(&model),
+        &run.task,
+        64,
+        9,
+    ));
+    let demonstrate = |noise: f64| {
+        let mut env = PickPlaceEnv::new(
+            &model,
+            Arc::new(run.task.clone()),
+            Arc::clone(&pool),
+            Rng::new(1),
+        );
+        let config = DemonstrationConfig {
+            episodes: 16,
+            noise,
+            ..Default::default()
+        };
+        demonstration::demonstrate(&mut env, &config, &mut Rng::new(2))
+    };
+    let (clean, noisy) = (demonstrate(0.0), demonstrate(0.2));
+    let n = PickPlaceEnv::ACTION_SIZE;
+    for shown in [&clean, &noisy] {
+        assert_eq!(shown.episodes, 16, "of {} tried", shown.tried);
+        let steps = shown.steps(n);
+        assert_eq!(
+            shown.observations.len(),
+            steps * PickPlaceEnv::OBSERVATION_SIZE
+        );
+        let rows: Vec<&[f32]> = shown.actions.chunks(n).collect();
+        // Every kept episode ends on the close that grasped; before it the gripper keeps
+        // open fingers, or opens fingers closed on nothing.
+        let count = |g: f32| rows.iter().filter(|a| a[6] == g).count();
+        let closes = count(demonstration::CLOSE);
+        assert!(
+            (16..=32).contains(&closes),
+            "{closes} closes in {steps} steps"
+        );
+        assert_eq!(
+            count(demonstration::KEEP) + count(demonstration::OPEN) + closes,
+            steps
+        );
+        assert!(count(demonstration::KEEP) > steps / 2);
+        assert!(rows.iter().all(|a| a[..6].iter().all(|v| v.abs() <= 1.0)));
+    }
+    // From the same first start, the first action recorded is the same with noise and
+    // without (the controller's, not what was executed); the next differ, as the noisy
+    // step left the arm elsewhere.
+    assert_eq!(clean.actions[..n], noisy.actions[..n]);
+    assert_ne!(clean.actions[n..2 * n], noisy.actions[n..2 * n]);
+}
+
+#[test]
+fn a_run_with_demonstrations_imitates_them_and_one_for_a_task_without_a_demonstrator_is_refused() {
+    let model = model();
+    let imitating = |pretrain_steps: usize| {
+        let mut run = short_task(8 * 1024);
+        run.task.max_steps = 120;
+        run.demonstrations = Some(DemonstrationConfig {
+            episodes: 32,
+            pretrain_steps,
+            weight: 1.0,
+            until: 1.0,
+            noise: 0.2,
+        });
+        let o = rl_training::train(&run, &model, |_| {}, |_, _| {}).unwrap();
+        o.updates
+            .iter()
+            .map(|u| (u.imitation_weight, u.imitation_loss))
+            .collect::<Vec<_>>()
+    };
+    let losses = imitating(0);
+    let (first, last) = (losses[0], *losses.last().unwrap());
+    assert!(first.0 == 1.0 && last.0 > 0.0, "{losses:?}");
+    // The first update's loss is its epochs' mean, already partly learnt.
+    assert!(
+        last.1 < 0.6 * first.1,
+        "imitation did not learn: {losses:?}"
+    );
+    // Cloned before the first rollout, the policy starts where the other ends.
+    let pretrained = imitating(400);
+    assert!(
+        pretrained[0].1 < last.1,
+        "pretraining did not clone: {pretrained:?} against {losses:?}"
+    );
+    // Without the section a run imitates nothing.
+    let plain = rl_training::train(&short_task(1024), &model, |_| {}, |_, _| {}).unwrap();
+    assert!(plain.updates.iter().all(|u| u.imitation_loss == 0.0));
+    let reach = "demonstrations: { episodes: 8 }\n";
+    let e = rl_training::ReachTrainingConfig::from_yaml_str(reach, "reach.yaml")
+        .expect_err("a reach run with demonstrations is refused");
+    assert!(e.to_string().contains("no demonstrator"), "{e}");
 }

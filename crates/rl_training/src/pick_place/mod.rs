@@ -6,9 +6,11 @@
 //! [`gripper`] emulates SimWorld's grasp and contacts on the kinematic arm, [`scenes`]
 //! draws cluttered cells (the experiment's too), [`layout`] draws blocks, bins, what else
 //! stands on the table and start poses, [`environment`] is its RL environment on the
-//! kinematic arm, [`training`] and [`evaluation`] what training and measuring it need, and
-//! [`rapier`] runs the policy closed loop in physics ([`run_pick_place`]).
+//! kinematic arm, [`demonstration`] a scripted grasp for PPO to imitate, [`training`] and
+//! [`evaluation`] what training and measuring it need, and [`rapier`] runs the policy
+//! closed loop in physics ([`run_pick_place`]).
 
+pub mod demonstration;
 pub mod environment;
 pub mod evaluation;
 pub mod gripper;

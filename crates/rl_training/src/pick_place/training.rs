@@ -8,12 +8,13 @@ use arm_model::{ArmKinematics, RobotModel};
 use nalgebra::Point3;
 use rl_planner::policy::{GripperAction, InputFeatures};
 
+use super::demonstration::demonstrate;
 use super::environment::{PickPlaceEnding, PickPlaceEnv};
 use super::evaluation::KinematicEvaluation;
 use super::layout::{LayoutPool, PickPlaceLayout, Placement};
 use super::task::PickPlaceTaskConfig;
 use crate::environment::{Environment, Evaluation};
-use crate::ppo::{PpoConfig, UpdateStats};
+use crate::ppo::{DemonstrationConfig, Demonstrations, PpoConfig, UpdateStats};
 use crate::reach::ReachablePool;
 use crate::rng::Rng;
 use crate::training::{EvaluationConfig, TrainingConfig, TrainingError, TrainingTask};
@@ -106,6 +107,7 @@ impl TrainingTask for PickPlaceTaskConfig {
                 stop_at_success: None,
             },
             task: PickPlaceTaskConfig::default(),
+            demonstrations: None,
             ppo: PpoConfig {
                 features: InputFeatures::PickPlace,
                 gripper: GripperAction::OpenKeepClose,
@@ -169,6 +171,17 @@ impl TrainingTask for PickPlaceTaskConfig {
         n: usize,
     ) -> Vec<PickPlaceEnv> {
         evaluation_envs(model, &Arc::new(run.task.clone()), episodes, n)
+    }
+
+    const DEMONSTRATED: bool = true;
+
+    fn demonstrations(
+        run: &TrainingConfig<Self>,
+        config: &DemonstrationConfig,
+        _model: &RobotModel,
+        env: &mut PickPlaceEnv,
+    ) -> Option<Demonstrations> {
+        Some(demonstrate(env, config, &mut Rng::new(run.seed ^ 0xde30)))
     }
 
     fn log_update(stats: &UpdateStats, ended: &BTreeMap<PickPlaceEnding, usize>) {

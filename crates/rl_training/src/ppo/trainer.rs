@@ -5,7 +5,9 @@
 use std::time::Instant;
 use tch::{nn, nn::OptimizerConfig, Kind, Tensor};
 
-use super::{BatchEnvironment, PpoConfig, RolloutBuffer, RunningMeanStd};
+use super::{
+    BatchEnvironment, DemonstrationConfig, Demonstrations, PpoConfig, RolloutBuffer, RunningMeanStd,
+};
 use crate::rng::Rng;
 use arm_model::RobotModel;
 use rl_planner::{ActorCritic, PolicySpec};
@@ -27,6 +29,9 @@ pub struct UpdateStats {
     pub approx_kl: f64,
     pub clip_fraction: f64,
     pub std: f64,
+    /// The imitation term's weight in this update and its loss (0 without demonstrations).
+    pub imitation_weight: f64,
+    pub imitation_loss: f64,
     /// Wall time of this iteration's parts (s): stepping the environments, the rest of the
     /// rollout (sampling actions, normalising, advantages), and the PPO epochs.
     pub environment_s: f64,
@@ -50,6 +55,16 @@ pub struct PpoTrainer {
     observation_size: usize,
     action_size: usize,
     rng: Rng,
+    imitation: Option<Imitation>,
+}
+
+/// Demonstrations as the network sees them, and how much to imitate them.
+struct Imitation {
+    /// The demonstrated observations' network inputs (raw: normalised when used, with the
+    /// statistics of the moment, as the rollouts are).
+    inputs: Vec<f32>,
+    actions: Vec<f32>,
+    config: DemonstrationConfig,
 }
 
 fn to_vec(t: &Tensor) -> Vec<f32> {
@@ -118,7 +133,64 @@ impl PpoTrainer {
             observation_size: env.observation_size(),
             action_size,
             rng: Rng::new(seed ^ 0x7070),
+            imitation: None,
         })
+    }
+
+    /// Adds an imitation term on `demonstrations` (rows of the environments' sizes) to
+    /// every minibatch's loss, weighted as `config` says; none when they hold no step.
+    pub fn imitate(&mut self, demonstrations: &Demonstrations, config: DemonstrationConfig) {
+        let steps = demonstrations.steps(self.action_size);
+        if steps == 0 {
+            self.imitation = None;
+            return;
+        }
+        let observations = &demonstrations.observations[..steps * self.observation_size];
+        let inputs = self.policy.features.compute(observations);
+        if config.pretrain_steps > 0 {
+            // The normaliser must know these states before anything is learnt on them.
+            self.observation_stats.update(&inputs);
+        }
+        let pretrain_steps = config.pretrain_steps;
+        self.imitation = Some(Imitation {
+            inputs,
+            actions: demonstrations.actions[..steps * self.action_size].to_vec(),
+            config,
+        });
+        let size = self.config.minibatch_size;
+        for _ in 0..pretrain_steps {
+            let (x, a) = self
+                .demonstration_minibatch(size)
+                .expect("imitation was just set");
+            let (shown, _) = self.policy.distribution(&x);
+            self.optimizer
+                .backward_step_clip_norm(&shown.imitation_loss(&a), self.config.max_grad_norm);
+        }
+        self.policy
+            .set_normaliser(&self.observation_stats.mean, &self.observation_stats.var);
+    }
+
+    /// A random minibatch of the demonstrations, normalised, and the actions shown.
+    fn demonstration_minibatch(&mut self, size: usize) -> Option<(Tensor, Tensor)> {
+        let imitation = self.imitation.as_ref()?;
+        let width = self.policy.features.size();
+        let steps = imitation.actions.len() / self.action_size;
+        let rows: Vec<usize> = (0..size).map(|_| self.rng.index(steps)).collect();
+        let inputs: Vec<f32> = rows
+            .iter()
+            .flat_map(|&r| imitation.inputs[r * width..(r + 1) * width].iter().copied())
+            .collect();
+        let actions: Vec<f32> = rows
+            .iter()
+            .flat_map(|&r| {
+                imitation.actions[r * self.action_size..(r + 1) * self.action_size]
+                    .iter()
+                    .copied()
+            })
+            .collect();
+        let x = Tensor::from_slice(&self.normalise(&inputs)).view([size as i64, width as i64]);
+        let a = Tensor::from_slice(&actions).view([size as i64, self.action_size as i64]);
+        Some((x, a))
     }
 
     /// Normalised copies of raw observations, with the current statistics (as SB3's
@@ -252,6 +324,10 @@ impl PpoTrainer {
             stats.mean_episode_length = f64::NAN;
         }
         stats.learning_rate = self.config.learning_rate_at(progress);
+        stats.imitation_weight = self
+            .imitation
+            .as_ref()
+            .map_or(0.0, |i| i.config.weight_at(progress));
         stats.sampling_s = rollout_start.elapsed().as_secs_f64() - stats.environment_s;
         let update_start = Instant::now();
         self.update(&mut stats);
@@ -274,8 +350,8 @@ impl PpoTrainer {
         let old_log_probs = Tensor::from_slice(&self.buffer.log_probs);
         let advantages = Tensor::from_slice(&self.buffer.advantages);
         let returns = Tensor::from_slice(&self.buffer.returns);
-        let (mut pl, mut vl, mut ent, mut kl, mut cf, mut count) =
-            (0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
+        let (mut pl, mut vl, mut ent, mut kl, mut cf, mut il, mut count) =
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
         'epochs: for _ in 0..c.epochs {
             let mut order: Vec<i64> = (0..b as i64).collect();
             for i in (1..order.len()).rev() {
@@ -301,7 +377,19 @@ impl PpoTrainer {
                 let policy_loss = -surrogate.mean(Kind::Float);
                 let value_loss = (&value - &ret).pow_tensor_scalar(2).mean(Kind::Float);
                 let entropy = distribution.entropy().mean(Kind::Float);
-                let loss = &policy_loss + c.value_coef * &value_loss - c.entropy_coef * &entropy;
+                let mut loss =
+                    &policy_loss + c.value_coef * &value_loss - c.entropy_coef * &entropy;
+                // Drawn only while imitating, so a run without demonstrations keeps its
+                // random stream.
+                let shown = (stats.imitation_weight > 0.0)
+                    .then(|| self.demonstration_minibatch(c.minibatch_size))
+                    .flatten();
+                if let Some((x, a)) = shown {
+                    let (shown, _) = self.policy.distribution(&x);
+                    let imitation_loss = shown.imitation_loss(&a);
+                    il += imitation_loss.double_value(&[]);
+                    loss += stats.imitation_weight * imitation_loss;
+                }
                 self.optimizer
                     .backward_step_clip_norm(&loss, c.max_grad_norm);
                 let approx_kl = tch::no_grad(|| {
@@ -331,6 +419,7 @@ impl PpoTrainer {
         stats.entropy = ent / k;
         stats.approx_kl = kl / k;
         stats.clip_fraction = cf / k;
+        stats.imitation_loss = il / k;
         stats.std = tch::no_grad(|| {
             self.policy
                 .log_std

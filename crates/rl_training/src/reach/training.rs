@@ -49,6 +49,7 @@ impl TrainingTask for ReachTaskConfig {
             evaluation: EvaluationConfig::default(),
             task: ReachTaskConfig::default(),
             ppo: PpoConfig::default(),
+            demonstrations: None,
         }
     }
 

@@ -132,6 +132,42 @@ impl ActionDistribution {
         }
     }
 
+    /// How far the policy is from demonstrated `actions` (batch × action), per batch: the
+    /// mean squared error of the Gaussian means to the demonstrated values clipped to
+    /// [-1, 1] (what the deployed policy's mode can command), plus, for a gripper choice,
+    /// the cross-entropy of the demonstrated options, each option shown counting equally
+    /// however rarely it is shown. Means only, not the log-likelihood: imitation should
+    /// move what the policy does, not shrink its exploration noise.
+    ///
+    /// Why the balance: a demonstrated grasp closes once in a hundred steps, and on the
+    /// plain mean the policy learnt to come down onto the block and never close.
+    pub fn imitation_loss(&self, actions: &Tensor) -> Tensor {
+        let gaussian = self.mean.size()[1];
+        let target = actions.narrow(1, 0, gaussian).clamp(-1.0, 1.0);
+        let squared = (&self.mean - target).pow_tensor_scalar(2).mean(Kind::Float);
+        match &self.gripper_logits {
+            None => squared,
+            Some(logits) => {
+                let index = option_index(&actions.narrow(1, gaussian, 1));
+                let shown = index
+                    .squeeze_dim(1)
+                    .one_hot(GRIPPER_OPTIONS.len() as i64)
+                    .to_kind(Kind::Float);
+                let counts = shown.sum_dim_intlist(0, true, Kind::Float);
+                let options_shown = counts.gt(0.0).sum(Kind::Float);
+                // Each row weighs 1 / (rows showing its option · options shown).
+                let weights =
+                    (&shown / counts.clamp_min(1.0)).sum_dim_intlist(1, false, Kind::Float)
+                        / options_shown;
+                let surprise = -logits
+                    .log_softmax(-1, Kind::Float)
+                    .gather(1, &index, false)
+                    .squeeze_dim(1);
+                squared + (surprise * weights).sum(Kind::Float)
+            }
+        }
+    }
+
     /// The deterministic action: the Gaussian means clipped to [-1, 1] and the gripper's
     /// most likely option.
     pub fn mode(&self) -> Tensor {
@@ -203,6 +239,25 @@ mod tests {
         assert!((share(-1.0) - 0.1).abs() < 0.01, "{}", share(-1.0));
         assert!((share(0.0) - 0.2).abs() < 0.01, "{}", share(0.0));
         assert!((share(1.0) - 0.7).abs() < 0.01, "{}", share(1.0));
+    }
+
+    #[test]
+    fn imitation_costs_the_squared_error_of_the_means_and_each_shown_options_surprise_equally() {
+        // Means (0, 0); p = (0.1, 0.2, 0.7) over open, keep, close, on every row.
+        let d = choice(&[0.0, 2f32.ln(), 7f32.ln()].repeat(4));
+        // Joints (0.5, −3 → clipped to −1) then zeros; one close shown, three opens.
+        let a = Tensor::from_slice(&[
+            0.5f32, -3.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0,
+        ])
+        .view([4, 3]);
+        let loss = d.imitation_loss(&a).double_value(&[]);
+        let squared = (0.25 + 1.0) / 8.0;
+        // The one close weighs as much as the three opens together.
+        let surprise = -(0.7f64.ln() + 0.1f64.ln()) / 2.0;
+        assert!((loss - (squared + surprise)).abs() < 1e-5, "{loss}");
+        // Demonstrating what the policy already does most costs least.
+        let at_mode = d.imitation_loss(&d.mode()).double_value(&[]);
+        assert!((at_mode + 0.7f64.ln()).abs() < 1e-5, "{at_mode}");
     }
 
     #[test]
