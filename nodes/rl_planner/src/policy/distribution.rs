@@ -139,8 +139,9 @@ impl ActionDistribution {
     /// however rarely it is shown. Means only, not the log-likelihood: imitation should
     /// move what the policy does, not shrink its exploration noise.
     ///
-    /// Why the balance: a demonstrated grasp closes once in a hundred steps, and on the
-    /// plain mean the policy learnt to come down onto the block and never close.
+    /// Why the balance: a demonstrated grasp closes once in about a hundred steps, and on
+    /// the unweighted cross-entropy a cloned policy came down onto the block and never
+    /// closed.
     pub fn imitation_loss(&self, actions: &Tensor) -> Tensor {
         let gaussian = self.mean.size()[1];
         let target = actions.narrow(1, 0, gaussian).clamp(-1.0, 1.0);
