@@ -3,7 +3,8 @@
 //! builtin plugins); a whole pick-and-place runs secured, while a participant without
 //! credentials (rclpy: its Fast DDS wheel has no security at all) can neither read
 //! /joint_states nor move the arm, and an authenticated enclave without the permission
-//! cannot even create a /joint_velocity_cmd writer (nor an agent's a /approve_plan client).
+//! cannot even create a /joint_velocity_cmd writer (nor an agent's a /approve_plan client);
+//! and a secured participant making topics and writers at once does not deadlock.
 
 mod support;
 
@@ -12,7 +13,9 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use arm_planner_msgs::{arm_planner_msgs as apm, sensor_msgs, std_srvs};
+use arm_planner_runtime::context::{DiscoveryConfig, DiscoveryRange, SecurityConfig};
 use arm_planner_runtime::{qos, NodeConfig, RosArgs, RosNode};
+use ros2_client::dds::rustdds;
 use serde_json::json;
 use support::graph::{node_command, Monitor, AT_REST};
 use support::{bin, domain, repo, ros_env, Proc};
@@ -53,19 +56,7 @@ fn max_speed(msg: &sensor_msgs::JointState) -> f64 {
 #[test]
 fn the_graph_runs_secured_and_a_node_without_credentials_can_neither_read_nor_command() {
     let d = domain(95);
-    let keystore = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("keystore_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&keystore);
-    let made = Command::new("bash")
-        .arg(repo().join("scripts/keystore.sh"))
-        .arg(&keystore)
-        .output()
-        .expect("keystore.sh runs");
-    assert!(
-        made.status.success(),
-        "keystore.sh failed:\n{}",
-        String::from_utf8_lossy(&made.stderr)
-    );
+    let keystore = make_keystore("graph");
 
     let _sim = secure_node("sim_node", d, &keystore, &[]);
     // An observer with read-only permissions sees the arm (authenticated, decrypted)...
@@ -231,4 +222,101 @@ fn enforce_without_the_enclave_files_refuses_to_start() {
         "{stderr}"
     );
     std::fs::remove_dir_all(&empty).ok();
+}
+
+/// A keystore for this test process (scripts/keystore.sh).
+fn make_keystore(tag: &str) -> std::path::PathBuf {
+    let keystore = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("keystore_{tag}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&keystore);
+    let made = Command::new("bash")
+        .arg(repo().join("scripts/keystore.sh"))
+        .arg(&keystore)
+        .output()
+        .expect("keystore.sh runs");
+    assert!(
+        made.status.success(),
+        "keystore.sh failed:\n{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    keystore
+}
+
+#[test]
+fn topics_and_writers_made_at_once_on_one_secured_participant_do_not_deadlock() {
+    // Regression: rustdds 0.15.1 took the security plugins' lock and then the participant's
+    // to make a writer or reader, and create_topic the other way round; a secured node whose
+    // background task made a subscription while its owner made an action client hung for
+    // good (vendor/README.md).
+    let keystore = make_keystore("lock_order");
+    let vars = |k: &str| match k {
+        "ROS_SECURITY_ENABLE" => Some("true".to_string()),
+        "ROS_SECURITY_STRATEGY" => Some("Enforce".to_string()),
+        "ROS_SECURITY_KEYSTORE" => Some(keystore.display().to_string()),
+        "ROS_SECURITY_ENCLAVE_OVERRIDE" => Some("/arm_planner/rl_planner".to_string()),
+        _ => None,
+    };
+    let security = SecurityConfig::from_vars(vars)
+        .expect("the enclave's files")
+        .expect("security on");
+    let discovery = DiscoveryConfig {
+        domain_id: domain(97),
+        range: DiscoveryRange::Localhost,
+    };
+    let context = discovery.create_context(Some(&security)).unwrap();
+    let participant = context.domain_participant();
+    let qos = rustdds::QosPolicyBuilder::new().build();
+    let topic = participant
+        .create_topic(
+            "rt/joint_velocity_cmd".into(),
+            "arm_planner_msgs::msg::dds_::JointVelocity_".into(),
+            &qos,
+            rustdds::TopicKind::NoKey,
+        )
+        .unwrap();
+    let publisher = participant.create_publisher(&qos).unwrap();
+
+    // Topics are made over and over while the writers are: each writer's access check then
+    // meets a create_topic in its every phase.
+    const WRITERS: usize = 300;
+    let writing = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let (done, finished) = std::sync::mpsc::channel();
+    let (p, q, d, w) = (
+        participant.clone(),
+        qos.clone(),
+        done.clone(),
+        writing.clone(),
+    );
+    std::thread::spawn(move || {
+        let mut topics = 0;
+        while w.load(std::sync::atomic::Ordering::Relaxed) {
+            // Refused by the enclave's permissions or not, it takes both locks.
+            let _ = p.create_topic(
+                format!("rt/lock_order_{}", topics % 50),
+                "std_msgs::msg::dds_::String_".into(),
+                &q,
+                rustdds::TopicKind::NoKey,
+            );
+            topics += 1;
+        }
+        d.send(format!("{topics} topics")).unwrap();
+    });
+    std::thread::spawn(move || {
+        for _ in 0..WRITERS {
+            let writer = publisher
+                .create_datawriter_no_key_cdr::<apm::JointVelocity>(&topic, None)
+                .expect("the enclave may write /joint_velocity_cmd");
+            drop(writer);
+        }
+        writing.store(false, std::sync::atomic::Ordering::Relaxed);
+        done.send(format!("{WRITERS} writers")).unwrap();
+    });
+    for _ in 0..2 {
+        let made = finished.recv_timeout(Duration::from_secs(120)).expect(
+            "deadlocked: making topics and writers at once on one secured participant \
+             did not finish in 120 s",
+        );
+        eprintln!("{made} made");
+    }
+    std::fs::remove_dir_all(&keystore).ok();
 }
