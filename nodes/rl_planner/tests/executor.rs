@@ -155,6 +155,70 @@ fn a_two_move_plan_reaches_each_target_to_tolerance_and_stops() {
 }
 
 #[test]
+fn a_plan_sent_before_the_first_joint_state_waits_for_it_and_then_runs() {
+    // Regression: a freshly started rl_planner under DDS Security got its first plan
+    // before /joint_states had matched and failed it 0.5 s later, though nothing had moved.
+    let (model, mut exec) = setup();
+    let mut arm = Arm::new(&model);
+    arm.reset(&HOME).unwrap();
+    let mut t = 0.0;
+    exec.submit(
+        ExecutionPlan {
+            task_id: "early".into(),
+            steps: vec![move_to(0.45, 0.1, 0.25, 0.01)],
+        },
+        t,
+    );
+    let first_state_at = 2.0;
+    assert!(first_state_at > 5.0 * ExecutionConfig::default().feedback_timeout);
+    assert!(first_state_at < ExecutionConfig::default().first_feedback_timeout);
+    while t < first_state_at {
+        let tick = exec.tick(t);
+        assert_eq!(
+            tick.velocity, None,
+            "commanded without feedback at {t:.2} s"
+        );
+        assert_eq!(finished(&tick.events), None, "ended at {t:.2} s");
+        t += DT;
+    }
+    assert!(exec.is_busy());
+    let (outcome, _, _) = run(&mut exec, &mut arm, &mut t, 10.0, &[]).expect("the move ends");
+    assert_eq!(outcome, TaskOutcome::Succeeded);
+}
+
+#[test]
+fn a_plan_with_no_joint_state_ever_fails_without_commanding_anything() {
+    let (_model, mut exec) = setup();
+    exec.submit(
+        ExecutionPlan {
+            task_id: "no arm".into(),
+            steps: vec![move_to(0.45, 0.1, 0.25, 0.01)],
+        },
+        0.0,
+    );
+    let limit = ExecutionConfig::default().first_feedback_timeout;
+    let mut t = 0.0;
+    let failed_at = loop {
+        let tick = exec.tick(t);
+        if let Some((TaskOutcome::Failed(reason), _)) = finished(&tick.events) {
+            assert!(reason.contains("no joint states"), "{reason}");
+            break t;
+        }
+        assert_eq!(
+            tick.velocity, None,
+            "commanded without feedback at {t:.2} s"
+        );
+        assert!(t < limit + 1.0, "still waiting at {t:.2} s");
+        t += DT;
+    };
+    assert!(
+        failed_at >= limit && failed_at <= limit + DT + 1e-9,
+        "failed at {failed_at} s"
+    );
+    assert!(!exec.is_busy());
+}
+
+#[test]
 fn stale_feedback_stops_the_arm_and_fails_the_task() {
     let (model, mut exec) = setup();
     let mut arm = Arm::new(&model);

@@ -43,6 +43,10 @@ pub struct ExecutionConfig {
     pub move_timeout: f64,
     /// Joint feedback older than this stops the motion and fails the task (s).
     pub feedback_timeout: f64,
+    /// A task that arrives before the first joint state ever waits this long for it, then
+    /// fails (s): a node just started may still be matching the arm's publisher (under DDS
+    /// Security a handshake of its own), and nothing moves meanwhile.
+    pub first_feedback_timeout: f64,
     /// Longest a gripper step may take (s).
     pub gripper_timeout: f64,
     /// A gripper step ends when the fingers moved less than this for `gripper_settle` s (m).
@@ -74,6 +78,7 @@ impl Default for ExecutionConfig {
             acceleration_limit: arm_model::DEFAULT_ACCELERATION_LIMIT,
             move_timeout: 10.0,
             feedback_timeout: 0.2,
+            first_feedback_timeout: 3.0,
             gripper_timeout: 3.0,
             finger_still: 2e-4,
             gripper_settle: 0.15,
@@ -399,8 +404,14 @@ impl SubgoalExecutor {
                     now,
                 );
             }
-            None if now - task.started > self.config.feedback_timeout => {
-                return self.fail("no joint states received: motion not started".into(), now);
+            None if now - task.started > self.config.first_feedback_timeout => {
+                return self.fail(
+                    format!(
+                        "no joint states received in {:.1} s: motion not started",
+                        self.config.first_feedback_timeout
+                    ),
+                    now,
+                );
             }
             None => {
                 return ExecutorTick {
