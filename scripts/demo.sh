@@ -7,14 +7,25 @@
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
-# Only what the demo needs; the rest of the set-up runs after the demo (below).
-bash scripts/setup.sh --demo
 # The demo's binaries first, so the arm moves minutes sooner; the rest of the workspace's
 # binaries are built after the demo (below). `--workspace` with `--bin` resolves features for
 # the whole workspace, so these units are the ones `--bins` and scripts/test.sh build: no
 # order rebuilds anything.
 demo_bins=(launch record instruct sim_node rl_planner task_planner robot_state_publisher cell_markers)
-cargo build --workspace --locked "${demo_bins[@]/#/--bin=}"
+build_demo() { cargo build --workspace --locked "${demo_bins[@]/#/--bin=}" "$@"; }
+# Only what the demo needs; the rest of the set-up runs after the demo (below). Its minute
+# of downloads leaves the cores idle, so the crates that need nothing from it compile
+# meanwhile: libtorch (torch-sys) and the ROS 2 .msg files (arm_planner_msgs) are pointed at
+# nothing, so those two fail at once, and `--keep-going` builds the rest; the build after
+# the set-up picks up from there.
+bash scripts/setup.sh --demo &
+setup=$!
+early_log=$(mktemp /tmp/arm_planner_build.XXXXXX.log)
+echo "compiling the dependencies while the set-up downloads (log: $early_log)"
+LIBTORCH=/nonexistent ARM_PLANNER_ROS_SHARE=/nonexistent build_demo --keep-going --quiet \
+  >"$early_log" 2>&1 || true
+wait "$setup"
+build_demo
 # shellcheck disable=SC1091
 source .venv/arm_planner_env.sh
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42} ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}

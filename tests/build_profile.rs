@@ -1,12 +1,13 @@
 //! The dev profile's per-crate optimisation levels (Cargo.toml, `[profile.dev.package]`)
 //! against the dependency graph `cargo metadata` resolves: code that only runs while
-//! building is built unoptimised, and nothing the nodes run is.
+//! building is built unoptimised, nothing the nodes run is, and the crates named for
+//! opt-level 3 (the physics) are ones the nodes link.
 //!
 //! Why it matters: a cold build's first minutes are proc macros and build scripts. Cargo
-//! builds those at opt-level 0 unless a `"*"` override says otherwise, and ours does (the
-//! physics and the learner need opt-level 3), so each build-time crate is named. A new
-//! dependency that brings a proc macro would silently be optimised again; a runtime crate
-//! added to the list by mistake would slow the arm's control loop.
+//! builds those at opt-level 0 unless a `"*"` override says otherwise, and ours does (every
+//! dependency at opt-level 1), so each build-time crate is named. A new dependency that
+//! brings a proc macro would silently be optimised again; a runtime crate added to the list
+//! by mistake would slow the arm's control loop.
 
 mod support;
 
@@ -22,6 +23,10 @@ const UNOPTIMISED_AT_RUNTIME: &[(&str, &str)] = &[
     (
         "torch-sys",
         "a C++ shim over libtorch, compiled by cc at the crate's level: -O3 cost minutes",
+    ),
+    (
+        "zstd-sys",
+        "zstd's C sources, linked for tch's zip readers (.npz), which nothing here calls",
     ),
     (
         "syn",
@@ -139,6 +144,12 @@ fn resolve_crate_split() -> CrateSplit {
 
 /// The crates `[profile.dev.package]` builds at opt-level 0.
 fn unoptimised_in_dev_profile() -> BTreeSet<String> {
+    at_opt_level_in_dev_profile(0)
+}
+
+/// The crates `[profile.dev.package]` names with this opt-level.
+fn at_opt_level_in_dev_profile(level: u8) -> BTreeSet<String> {
+    let setting = format!("opt-level={level}");
     let manifest = std::fs::read_to_string(repo().join("Cargo.toml")).unwrap();
     let table = manifest
         .split("\n[profile.dev.package]\n")
@@ -149,7 +160,7 @@ fn unoptimised_in_dev_profile() -> BTreeSet<String> {
         .take_while(|l| !l.starts_with('['))
         .filter(|l| !l.starts_with('#'))
         .filter_map(|l| l.split_once('='))
-        .filter(|(_, v)| v.replace(' ', "").contains("opt-level=0"))
+        .filter(|(_, v)| v.replace(' ', "").contains(&setting))
         .map(|(k, _)| k.trim().trim_matches('"').to_owned())
         .collect()
 }
@@ -184,4 +195,20 @@ fn no_crate_the_nodes_run_is_built_unoptimised_unless_it_says_why() {
     for (c, why) in UNOPTIMISED_AT_RUNTIME {
         assert!(runtime.contains(*c), "{c} is no longer linked ({why})");
     }
+}
+
+#[test]
+fn every_crate_the_dev_profile_optimises_fully_is_one_the_nodes_run() {
+    // A renamed or dropped physics crate would silently fall back to the "*" level.
+    let runtime = &crate_split().runtime;
+    let optimised = at_opt_level_in_dev_profile(3);
+    assert!(
+        optimised.contains("rapier3d") && optimised.contains("parry3d"),
+        "the physics is built at opt-level 3: {optimised:?}"
+    );
+    let unlinked: Vec<_> = optimised.difference(runtime).collect();
+    assert!(
+        unlinked.is_empty(),
+        "[profile.dev.package] optimises crates nothing links: {unlinked:?}"
+    );
 }
