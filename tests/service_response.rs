@@ -11,7 +11,9 @@
 //! it, and only then creates its response reader. The request names that reader as
 //! rmw_fastrtps' clients name theirs (the related sample identity). Without the wait the
 //! response never arrives; the test also checks that it was written (its source
-//! timestamp, the same clock) after the client's reader existed.
+//! timestamp, the same clock) after the client's reader existed. A call whose request is
+//! acknowledged late is made again from a new participant: the server may rightly have
+//! stopped waiting before the reader existed.
 
 mod support;
 
@@ -28,13 +30,23 @@ use support::domain;
 use support::graph::node;
 
 /// How long after the request the client creates its response reader: well past the
-/// moment an unwaiting server has answered.
+/// moment an unwaiting server has answered, and well inside the server's wait
+/// (`RESPONSE_MATCH_TIMEOUT`, 1 s).
 const READER_DELAY: Duration = Duration::from_millis(300);
+
+/// The latest acknowledgment of the request that still leaves the server's wait room for
+/// the reader's discovery. A later one (~0.9 s, at the writer's next heartbeat: 4 of 40
+/// runs with the machine loaded) can leave the server giving up before the reader exists:
+/// not what is tested, so the call is made again.
+const LATEST_ACK: Duration = Duration::from_millis(300);
+
+/// Calls made before one is acknowledged within `LATEST_ACK`.
+const ATTEMPTS: usize = 5;
 
 /// RTPS entity kind of a user-defined reader of a topic without a key.
 const READER_NO_KEY: u8 = 0x04;
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone)]
 struct TriggerRequest {
     structure_needs_at_least_one_member: u8,
 }
@@ -45,7 +57,7 @@ struct TriggerResponse {
     message: String,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone)]
 struct ListParametersRequest {
     prefixes: Vec<String>,
     depth: u64,
@@ -60,12 +72,30 @@ struct ListParametersResponse {
 /// Calls the service whose DDS topics are `rq/<service>Request` and `rr/<service>Reply`
 /// with the response reader created `READER_DELAY` after the request, and returns the
 /// response; fails unless it arrives within 5 s, written after the reader existed.
-fn call_with_a_late_reader<Req: Serialize + 'static, Resp: DeserializeOwned + 'static>(
+fn call_with_a_late_reader<Req: Serialize + Clone + 'static, Resp: DeserializeOwned + 'static>(
     d: u16,
     service: &str,
     type_prefix: &str,
     request: Req,
 ) -> Resp {
+    let mut acks = Vec::new();
+    for _ in 0..ATTEMPTS {
+        match attempt_with_a_late_reader(d, service, type_prefix, request.clone()) {
+            Ok(response) => return response,
+            Err(acked_after) => acks.push(acked_after),
+        }
+    }
+    panic!("{service} acknowledged no request within {LATEST_ACK:?} in {ATTEMPTS} calls: {acks:?}");
+}
+
+/// One call from a new participant: the response, or (without waiting for one) how long
+/// the acknowledgment took when it came later than `LATEST_ACK`.
+fn attempt_with_a_late_reader<Req: Serialize + 'static, Resp: DeserializeOwned + 'static>(
+    d: u16,
+    service: &str,
+    type_prefix: &str,
+    request: Req,
+) -> Result<Resp, Duration> {
     let context = DiscoveryConfig {
         domain_id: d,
         range: DiscoveryRange::Localhost,
@@ -129,12 +159,16 @@ fn call_with_a_late_reader<Req: Serialize + 'static, Resp: DeserializeOwned + 's
     );
     // Acknowledged: the server has the request (its reader matched this writer, which
     // can take until this participant's next discovery announcement).
+    let written = Instant::now();
     let acked = writer.wait_for_acknowledgments(Duration::from_secs(20));
     assert!(
         matches!(acked, Ok(true)),
         "the server did not acknowledge the request: {:?}",
         acked.map_err(|_| ())
     );
+    if written.elapsed() > LATEST_ACK {
+        return Err(written.elapsed());
+    }
     std::thread::sleep(READER_DELAY);
     let reader_made = Timestamp::now();
     let mut reader: DataReader<Resp> = subscriber.create_datareader_no_key_cdr(&rr, None).unwrap();
@@ -155,7 +189,7 @@ fn call_with_a_late_reader<Req: Serialize + 'static, Resp: DeserializeOwned + 's
                 "{service}'s response was written {:.3} s before the client's reader existed",
                 reader_made.duration_since(written).to_nanoseconds() as f64 * 1e-9
             );
-            return sample.into_value();
+            return Ok(sample.into_value());
         }
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -198,5 +232,62 @@ fn a_parameter_service_answers_a_client_whose_response_reader_it_matches_after_t
     assert!(
         response.names.iter().any(|n| n == "planner"),
         "task_planner's parameters, without `planner`: {response:?}"
+    );
+}
+
+/// The bug: task_planner's main loop could answer `/stop` before smol first polled the
+/// node's Spinner, which raised the "a Spinner keeps the match map" flag only then; the
+/// server took that as "nothing is known", did not wait, and the response was lost (6 of
+/// 15 runs of the test above with the machine loaded). The flag now stands from the
+/// Spinner's creation until it is dropped; the matches that come before it first runs wait
+/// in the participant's status queue.
+#[test]
+fn a_server_waits_for_its_requester_from_the_moment_its_spinner_exists() {
+    use arm_planner_runtime::ros2_client::{
+        rcl_interfaces::{ListParametersRequest as Request, ListParametersResponse as Response},
+        request_id::RmwRequestId,
+        Gid, Name, NodeName, NodeOptions, Server, ServiceMapping, ServiceTypeName,
+    };
+    let context = DiscoveryConfig {
+        domain_id: domain(127),
+        range: DiscoveryRange::Localhost,
+    }
+    .create_context(None)
+    .expect("a DDS participant");
+    let mut ros_node = context
+        .new_node(
+            NodeName::new("/", "late_spinner").unwrap(),
+            NodeOptions::new(),
+        )
+        .unwrap();
+    let server: Server<Request, Response> = ros_node
+        .create_server(
+            ServiceMapping::Enhanced,
+            &Name::new("/", "probe").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "ListParameters"),
+            qos::services(),
+            qos::services(),
+        )
+        .unwrap();
+    // A requester no one has matched: a reader of a participant that does not exist.
+    let mut id = [0x5a; 16];
+    id[15] = READER_NO_KEY;
+    let request = RmwRequestId {
+        writer_gid: Gid::from(id),
+        sequence_number: 1,
+    };
+    assert!(
+        server.is_requester_matched(&request),
+        "with no Spinner nothing is known, and the server should not wait"
+    );
+    let spinner = ros_node.spinner().unwrap();
+    assert!(
+        !server.is_requester_matched(&request),
+        "a Spinner exists but has not run: the server must wait for the requester's match"
+    );
+    drop(spinner);
+    assert!(
+        server.is_requester_matched(&request),
+        "the Spinner is gone: nothing keeps the match map, and the server should not wait"
     );
 }

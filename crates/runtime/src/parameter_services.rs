@@ -37,8 +37,21 @@ where
     Resp: ros2_client::Message + 'static,
 {
     let start = Instant::now();
-    while !server.is_requester_matched(&id) && start.elapsed() < RESPONSE_MATCH_TIMEOUT {
+    while !server.is_requester_matched(&id) {
+        if start.elapsed() >= RESPONSE_MATCH_TIMEOUT {
+            tracing::warn!(
+                "a parameter service's requester is not matched after {RESPONSE_MATCH_TIMEOUT:?}; \
+                 the response may be lost"
+            );
+            break;
+        }
         smol::Timer::after(Duration::from_millis(1)).await;
+    }
+    if start.elapsed() > Duration::from_millis(1) {
+        tracing::debug!(
+            "a parameter service waited {:?} for its requester to be matched",
+            start.elapsed()
+        );
     }
     if let Err(e) = server.async_send_response(id, response).await {
         tracing::warn!("a parameter service's response was not sent: {e:?}");
