@@ -22,9 +22,33 @@ bash scripts/setup.sh --demo &
 setup=$!
 early_log=$(mktemp /tmp/arm_planner_build.XXXXXX.log)
 echo "compiling the dependencies while the set-up downloads (log: $early_log)"
+# The build in a process group of its own, so a failed set-up stops all of it at once
+# instead of minutes later. (The set-up stays in this group: it may ask for sudo's password.)
+set -m
 LIBTORCH=/nonexistent ARM_PLANNER_ROS_SHARE=/nonexistent build_demo --keep-going --quiet \
-  >"$early_log" 2>&1 || true
-wait "$setup"
+  >"$early_log" 2>&1 &
+early=$!
+set +m
+# Background jobs ignore SIGINT, so on Ctrl-C (or a failed set-up) both are stopped here.
+kill_tree() {
+  local child
+  for child in $(pgrep -P "$1"); do kill_tree "$child"; done
+  kill "$1" 2>/dev/null || true
+}
+stop_early_work() {
+  kill -- -"$early" 2>/dev/null || true
+  kill_tree "$setup"
+  wait 2>/dev/null || true
+}
+trap stop_early_work EXIT
+trap 'exit 130' INT
+wait "$setup" || {
+  status=$?
+  echo "the set-up failed (exit $status), so the demo does not start; its output is above" >&2
+  exit "$status"
+}
+wait "$early" || true
+trap - EXIT INT
 build_demo
 # shellcheck disable=SC1091
 source .venv/arm_planner_env.sh

@@ -67,7 +67,10 @@ fi
 
 # --- venv ------------------------------------------------------------------------------
 if [ ! -x "$venv/bin/python" ]; then
-  ver=$("$python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+  ver=$("$python" -c 'import sys; print("%d.%d" % sys.version_info[:2])') || {
+    echo "setup: cannot run $python to make the venv (set ARM_PLANNER_PYTHON to a CPython 3.11)" >&2
+    exit 1
+  }
   if [ "$ver" != "3.11" ]; then
     echo "setup: the ROS 2 Jazzy wheels are built for CPython 3.11; $python is $ver (set ARM_PLANNER_PYTHON)" >&2
     exit 1
