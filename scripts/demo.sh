@@ -63,7 +63,7 @@ stop_graph() {
   wait "$launcher" 2>/dev/null || true
 }
 trap stop_graph EXIT
-echo "graph started: sim_node, rl_planner, task_planner, robot_state_publisher, cell_markers (node logs in $log)"
+echo "graph started $((SECONDS / 60)) min $((SECONDS % 60)) s after this script: sim_node, rl_planner, task_planner, robot_state_publisher, cell_markers (node logs in $log)"
 status=0
 mkdir -p runs/demo
 # A recording of the run (a rosbag2 folder: MCAP with ROS 2 CDR, metadata.yaml) for

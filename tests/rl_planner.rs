@@ -14,11 +14,17 @@ const T: Duration = Duration::from_secs(90);
 use support::graph::{FAILED, SUCCEEDED};
 
 fn start(domain: u16) -> (Proc, Proc) {
+    start_with(domain, &[])
+}
+
+/// sim_node and rl_planner, the latter with `rl_args` after its parameter file.
+fn start_with(domain: u16, rl_args: &[&str]) -> (Proc, Proc) {
     let mut sim = Command::new(bin("sim_node"));
     sim.args(["--ros-args", "--params-file", "params/sim_node.yaml"]);
     ros_env(&mut sim, domain);
     let mut rl = Command::new(bin("rl_planner"));
-    rl.args(["--ros-args", "--params-file", "params/rl_planner.yaml"]);
+    rl.args(["--ros-args", "--params-file", "params/rl_planner.yaml"])
+        .args(rl_args);
     ros_env(&mut rl, domain);
     (Proc::spawn("sim_node", sim), Proc::spawn("rl_planner", rl))
 }
@@ -106,4 +112,38 @@ fn bad_subgoals_fail_cleanly_and_nothing_moves() {
         let moved = r["joint_change"].as_f64().unwrap();
         assert!(moved < 1e-3, "{id}: joints moved {moved} rad");
     }
+}
+
+/// The bug: a plan's motion is previewed when it arrives, in the control loop, and the
+/// loop then ticked with the joint state it had read before the preview; a preview longer
+/// than `feedback_timeout` (0.2 s) made that state look stale and the task failed at once
+/// ("joint states stale for 0.41 s"; 3 of ~140 tasks in a soak with the machine loaded).
+/// Here a 64-sub-goal plan (previewed in ~0.4 s on the 2 cores; without the fix the task
+/// failed, "stale for 0.41 s") meets a limit of 0.1 s (sim_node publishes every 10 ms),
+/// so the test does not need a loaded machine.
+#[test]
+fn a_plan_whose_motion_preview_outlasts_the_joint_state_limit_still_starts() {
+    let d = domain(128);
+    let (_sim, _rl) = start_with(d, &["-p", "feedback_timeout:=0.1"]);
+    let mut args = vec!["plan", "--task-id", "long-preview", "--timeout", "6"];
+    for i in 0..64 {
+        args.extend([
+            "--subgoal",
+            if i % 2 == 0 {
+                "move_cart,0.50,-0.20,0.15,0.01"
+            } else {
+                "move_cart,0.35,0.20,0.35,0.01"
+            },
+        ]);
+    }
+    let r = run_rclpy(SCRIPT, &args, d, T);
+    assert!(r.get("error").is_none(), "{r}");
+    assert!(
+        r["final"].is_null() || final_state(&r) == SUCCEEDED,
+        "the long plan ended badly within 6 s: {r}"
+    );
+    assert!(
+        r["nonzero_commands"].as_i64().unwrap() > 10,
+        "the arm was hardly commanded: {r}"
+    );
 }

@@ -106,6 +106,11 @@ fn main() -> Result<()> {
         }
     };
 
+    let read_joint_states = |exec: &mut ExecutionNode| {
+        while let Ok(Some((msg, _))) = joint_sub.take() {
+            exec.on_joint_state(&msg, clock());
+        }
+    };
     let mut next = Instant::now();
     while !shutdown.requested() {
         // Any accepted change: re-read the live-tunable parameters once.
@@ -113,9 +118,8 @@ fn main() -> Result<()> {
             while changes.try_recv().is_ok() {}
             exec.reconfigure(&node.parameters::<RlPlannerParams>()?);
         }
-        while let Ok(Some((msg, _))) = joint_sub.take() {
-            exec.on_joint_state(&msg, clock());
-        }
+        read_joint_states(&mut exec);
+        let mut planned = false;
         while let Ok(Some((scene, _))) = scene_sub.take() {
             exec.on_scene(&scene);
         }
@@ -124,6 +128,7 @@ fn main() -> Result<()> {
             publish(&mut exec, tick);
         }
         while let Ok(Some((msg, _))) = plan_sub.take() {
+            planned = true;
             match exec.on_plan(&msg, clock()) {
                 Ok(Some(tick)) => publish(&mut exec, tick),
                 Ok(None) => {}
@@ -141,6 +146,12 @@ fn main() -> Result<()> {
                     }
                 }
             }
+        }
+        if planned {
+            // A plan's motion preview can take a few hundred ms: the joint states that came
+            // meanwhile are read before the first tick, which would otherwise find the
+            // arm's state stale and stop the task it just started.
+            read_joint_states(&mut exec);
         }
         let tick = exec.tick(clock());
         publish(&mut exec, tick);
