@@ -119,7 +119,6 @@ fn main() -> Result<()> {
             exec.reconfigure(&node.parameters::<RlPlannerParams>()?);
         }
         read_joint_states(&mut exec);
-        let mut planned = false;
         while let Ok(Some((scene, _))) = scene_sub.take() {
             exec.on_scene(&scene);
         }
@@ -128,7 +127,6 @@ fn main() -> Result<()> {
             publish(&mut exec, tick);
         }
         while let Ok(Some((msg, _))) = plan_sub.take() {
-            planned = true;
             match exec.on_plan(&msg, clock()) {
                 Ok(Some(tick)) => publish(&mut exec, tick),
                 Ok(None) => {}
@@ -147,12 +145,9 @@ fn main() -> Result<()> {
                 }
             }
         }
-        if planned {
-            // A plan's motion preview can take a few hundred ms: the joint states that came
-            // meanwhile are read before the first tick, which would otherwise find the
-            // arm's state stale and stop the task it just started.
-            read_joint_states(&mut exec);
-        }
+        // Again: a plan's motion preview above can take a few hundred ms, and the tick
+        // would otherwise find the arm's state stale and stop the task it just started.
+        read_joint_states(&mut exec);
         let tick = exec.tick(clock());
         publish(&mut exec, tick);
         let late = Instant::now().saturating_duration_since(next);
